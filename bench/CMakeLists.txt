@@ -1,0 +1,11 @@
+# Benchmarks: one executable per bench_*.cpp; they are run by hand (see bench/RESULTS.md).
+file(GLOB PILEFLOW_BENCH_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/bench_*.cpp)
+foreach(src ${PILEFLOW_BENCH_SOURCES})
+  get_filename_component(name ${src} NAME_WE)
+  add_executable(${name} ${src})
+  target_include_directories(${name} PRIVATE ${CMAKE_SOURCE_DIR})
+  target_link_libraries(${name} PRIVATE pileflow_core)
+  if(TARGET pileflow_server)
+    target_link_libraries(${name} PRIVATE pileflow_server)
+  endif()
+endforeach()

@@ -1,0 +1,28 @@
+// pileflow: the command-line client. Subcommands register themselves (command.h).
+#include <exception>
+#include <iostream>
+
+#include "client/command.h"
+
+namespace pileflow::client {
+std::vector<CommandFactory>& command_registry() {
+  static std::vector<CommandFactory> registry;
+  return registry;
+}
+}  // namespace pileflow::client
+
+int main(int argc, char** argv) {
+  CLI::App app{"pileflow: vibrated granular piles, simulated and measured"};
+  app.require_subcommand(1);
+  int exit_code = 0;
+  for (auto& factory : pileflow::client::command_registry()) factory(app, exit_code);
+  try {
+    app.parse(argc, argv);
+  } catch (const CLI::ParseError& e) {
+    return app.exit(e);
+  } catch (const std::exception& e) {
+    std::cerr << "pileflow: " << e.what() << "\n";
+    return 1;
+  }
+  return exit_code;
+}

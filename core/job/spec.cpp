@@ -1,0 +1,284 @@
+#include "core/job/spec.h"
+
+#include <charconv>
+#include <cmath>
+#include <cstdio>
+#include <sstream>
+
+#include <google/protobuf/descriptor.h>
+#include <google/protobuf/io/coded_stream.h>
+#include <google/protobuf/io/zero_copy_stream_impl_lite.h>
+#include <google/protobuf/reflection.h>
+
+namespace pileflow::job {
+namespace {
+
+using google::protobuf::FieldDescriptor;
+
+std::string format_number(double v) {
+  char buf[64];
+  std::snprintf(buf, sizeof buf, "%.9g", v);
+  return buf;
+}
+
+double parse_double(const std::string& key, const std::string& text) {
+  double v = 0;
+  const char* begin = text.data();
+  const char* end = begin + text.size();
+  auto [ptr, ec] = std::from_chars(begin, end, v);
+  if (ec != std::errc() || ptr != end || !std::isfinite(v)) {
+    throw SpecError(key, text, "a finite number");
+  }
+  return v;
+}
+
+std::uint64_t parse_unsigned(const std::string& key, const std::string& text) {
+  std::uint64_t v = 0;
+  const char* begin = text.data();
+  const char* end = begin + text.size();
+  auto [ptr, ec] = std::from_chars(begin, end, v);
+  if (ec != std::errc() || ptr != end) throw SpecError(key, text, "a non-negative integer");
+  return v;
+}
+
+void require_range(const std::string& field, double v, double lo, double hi,
+                   bool lo_open = false, bool hi_open = false) {
+  const bool ok = std::isfinite(v) && (lo_open ? v > lo : v >= lo) && (hi_open ? v < hi : v <= hi);
+  if (!ok) {
+    std::string allowed = std::string(lo_open ? "(" : "[") + format_number(lo) + ", " +
+                          format_number(hi) + (hi_open ? ")" : "]");
+    throw SpecError(field, format_number(v), allowed);
+  }
+}
+
+proto::JobSpec base_spec() {
+  proto::JobSpec s;
+  s.set_model(proto::MODEL_DEM);
+  s.set_dimension(2);
+  s.set_grain_diameter_mm(0.5);  // alumina beads, SPEC §1
+  s.set_grain_mass_g(2.5e-4);
+  s.set_gravity_mm_s2(9800.0);
+  s.set_min_diameter_ratio(1.0 / std::sqrt(2.0));  // SPEC §2
+  s.set_stiffness_kn(1e4);                         // SPEC §3 defaults
+  s.set_kt_over_kn(2.0 / 7.0);
+  s.set_friction_mu(0.8);
+  s.set_restitution(0.8);
+  s.set_dt_fraction(20.0);
+  s.set_amplitude_mm(0.04);  // reference condition, SPEC §5
+  s.set_frequency_hz(200.0);
+  s.set_ramp_s(0.25);
+  s.set_disk_radius_mm(40.0);
+  s.set_fill_fraction(0.75);
+  s.set_initial_slope(0.6);
+  s.set_settle_energy(1e-4);
+  s.set_settle_hold_s(0.05);
+  s.set_settle_max_s(5.0);
+  s.set_duration_s(5.0);
+  s.set_seed(1);
+  s.set_sample_rate_hz(50.0);
+  s.set_flux_window_s(0.1);
+  s.set_column_width_mm(1.0);
+  s.set_velocity_periods(20);
+  s.set_slope_half_window_mm(5.0);
+  s.set_ndt_c(0.0);
+  s.set_ndt_mu(0.0);
+  s.set_ndt_cells(400);
+  s.set_ndt_initial("cone");
+  s.set_ndt_initial_slope(0.45);
+  s.set_checkpoint_every_s(120.0);
+  return s;
+}
+
+}  // namespace
+
+SpecError::SpecError(std::string field, const std::string& value, const std::string& allowed)
+    : std::invalid_argument("invalid " + field + " = " + value + ": allowed " + allowed),
+      field_(std::move(field)) {}
+
+std::vector<std::string> preset_names() { return {"small-2d", "small-3d", "paper-2d", "paper-3d"}; }
+
+proto::JobSpec preset(const std::string& name) {
+  proto::JobSpec s = base_spec();
+  s.set_preset(name);
+  if (name == "paper-2d") {
+    return s;
+  }
+  if (name == "paper-3d") {
+    s.set_dimension(3);
+    s.set_fill_fraction(0.55);
+    return s;
+  }
+  if (name == "small-2d") {
+    s.set_disk_radius_mm(10.0);
+    s.set_duration_s(1.0);
+    s.set_slope_half_window_mm(2.0);
+    return s;
+  }
+  if (name == "small-3d") {
+    s.set_dimension(3);
+    s.set_fill_fraction(0.55);
+    s.set_disk_radius_mm(5.0);
+    s.set_duration_s(0.5);
+    s.set_slope_half_window_mm(1.5);
+    return s;
+  }
+  std::string allowed;
+  for (const auto& n : preset_names()) allowed += (allowed.empty() ? "" : ", ") + n;
+  throw SpecError("preset", name, "one of " + allowed);
+}
+
+void set_field(proto::JobSpec& spec, const std::string& key, const std::string& value) {
+  const auto* descriptor = spec.GetDescriptor();
+  const FieldDescriptor* field = descriptor->FindFieldByName(key);
+  if (field == nullptr) {
+    std::string allowed;
+    for (int i = 0; i < descriptor->field_count(); ++i) {
+      allowed += (i ? ", " : "") + descriptor->field(i)->name();
+    }
+    throw SpecError("key", key, "one of " + allowed);
+  }
+  const auto* reflection = spec.GetReflection();
+  if (field->is_repeated()) {
+    if (field->cpp_type() != FieldDescriptor::CPPTYPE_DOUBLE) {
+      throw SpecError(key, value, "a comma-separated list of numbers");
+    }
+    reflection->ClearField(&spec, field);
+    std::stringstream in(value);
+    std::string item;
+    while (std::getline(in, item, ',')) {
+      if (!item.empty()) reflection->AddDouble(&spec, field, parse_double(key, item));
+    }
+    return;
+  }
+  switch (field->cpp_type()) {
+    case FieldDescriptor::CPPTYPE_DOUBLE:
+      reflection->SetDouble(&spec, field, parse_double(key, value));
+      return;
+    case FieldDescriptor::CPPTYPE_UINT32: {
+      const auto v = parse_unsigned(key, value);
+      if (v > 0xffffffffULL) throw SpecError(key, value, "an integer below 2^32");
+      reflection->SetUInt32(&spec, field, static_cast<std::uint32_t>(v));
+      return;
+    }
+    case FieldDescriptor::CPPTYPE_UINT64:
+      reflection->SetUInt64(&spec, field, parse_unsigned(key, value));
+      return;
+    case FieldDescriptor::CPPTYPE_STRING:
+      reflection->SetString(&spec, field, value);
+      return;
+    case FieldDescriptor::CPPTYPE_ENUM: {
+      const auto* e = field->enum_type();
+      std::string upper = "MODEL_";
+      for (char c : value) upper += static_cast<char>(std::toupper(static_cast<unsigned char>(c)));
+      const auto* ev = e->FindValueByName(upper);
+      if (ev == nullptr) ev = e->FindValueByName(value);
+      if (ev == nullptr) throw SpecError(key, value, "dem or ndt");
+      reflection->SetEnum(&spec, field, ev);
+      return;
+    }
+    case FieldDescriptor::CPPTYPE_INT32:
+    case FieldDescriptor::CPPTYPE_INT64:
+    case FieldDescriptor::CPPTYPE_FLOAT:
+    case FieldDescriptor::CPPTYPE_BOOL:
+    case FieldDescriptor::CPPTYPE_MESSAGE:
+      break;
+  }
+  throw SpecError(key, value, "a field type that --set supports");
+}
+
+void apply_assignment(proto::JobSpec& spec, const std::string& assignment) {
+  const auto eq = assignment.find('=');
+  if (eq == std::string::npos || eq == 0) {
+    throw SpecError("--set", assignment, "key=value");
+  }
+  set_field(spec, assignment.substr(0, eq), assignment.substr(eq + 1));
+}
+
+void validate(const proto::JobSpec& s) {
+  if (s.dimension() != 2 && s.dimension() != 3) {
+    throw SpecError("dimension", std::to_string(s.dimension()), "2 or 3");
+  }
+  require_range("grain_diameter_mm", s.grain_diameter_mm(), 0.0, 100.0, true);
+  require_range("grain_mass_g", s.grain_mass_g(), 0.0, 1e6, true);
+  require_range("gravity_mm_s2", s.gravity_mm_s2(), 0.0, 1e8, true);
+  require_range("min_diameter_ratio", s.min_diameter_ratio(), 0.5, 1.0);
+  require_range("stiffness_kn", s.stiffness_kn(), 1e2, 1e8);
+  require_range("kt_over_kn", s.kt_over_kn(), 0.0, 1.0);
+  require_range("friction_mu", s.friction_mu(), 0.0, 10.0);
+  require_range("restitution", s.restitution(), 0.0, 1.0, true);
+  // SPEC §3: a step coarser than t_col/10 is refused.
+  require_range("dt_fraction", s.dt_fraction(), 10.0, 1e5);
+  const double d = s.grain_diameter_mm();
+  require_range("amplitude_mm", s.amplitude_mm(), 0.0, 20.0 * d);
+  require_range("frequency_hz", s.frequency_hz(), 0.0, 1e5);
+  require_range("ramp_s", s.ramp_s(), 0.0, 100.0);
+  require_range("disk_radius_mm", s.disk_radius_mm(), 5.0 * d, 2000.0 * d);
+  if (s.dimension() == 2) {
+    require_range("fill_fraction", s.fill_fraction(), 0.05, 0.82);
+  } else {
+    require_range("fill_fraction", s.fill_fraction(), 0.05, 0.62);
+  }
+  require_range("initial_slope", s.initial_slope(), 0.05, 3.0);
+  require_range("settle_energy", s.settle_energy(), 0.0, 1.0, true);
+  require_range("settle_hold_s", s.settle_hold_s(), 0.0, 100.0);
+  require_range("settle_max_s", s.settle_max_s(), 0.0, 1000.0, true);
+  require_range("duration_s", s.duration_s(), 0.0, 1e4);
+  require_range("sample_rate_hz", s.sample_rate_hz(), 0.0, 1e4, true);
+  require_range("flux_window_s", s.flux_window_s(), 0.0, 1e3, true);
+  for (double r : s.analysis_r_mm()) {
+    require_range("analysis_r_mm", r, 0.0, s.disk_radius_mm(), true, true);
+  }
+  require_range("column_width_mm", s.column_width_mm(), 0.0, s.disk_radius_mm(), true);
+  require_range("velocity_periods", s.velocity_periods(), 1.0, 1e6);
+  require_range("slope_half_window_mm", s.slope_half_window_mm(), 0.0, s.disk_radius_mm(), true);
+  require_range("checkpoint_every_s", s.checkpoint_every_s(), 0.0, 1e7, true);
+  if (s.model() == proto::MODEL_NDT) {
+    require_range("ndt_c", s.ndt_c(), 0.0, 1e3, true);
+    require_range("ndt_mu", s.ndt_mu(), 0.0, 10.0, true);
+    require_range("ndt_cells", s.ndt_cells(), 8.0, 1e6);
+    if (s.ndt_initial() != "cone" && s.ndt_initial().rfind("job:", 0) != 0) {
+      throw SpecError("ndt_initial", s.ndt_initial(), "cone or job:<id>");
+    }
+    require_range("ndt_initial_slope", s.ndt_initial_slope(), 0.0, 10.0, true);
+  }
+}
+
+std::uint64_t fnv1a64(const void* data, std::size_t size, std::uint64_t seed) {
+  const auto* bytes = static_cast<const unsigned char*>(data);
+  std::uint64_t h = seed;
+  for (std::size_t i = 0; i < size; ++i) {
+    h ^= bytes[i];
+    h *= 1099511628211ULL;
+  }
+  return h;
+}
+
+std::string hex64(std::uint64_t value) {
+  char buf[17];
+  std::snprintf(buf, sizeof buf, "%016llx", static_cast<unsigned long long>(value));
+  return buf;
+}
+
+std::string spec_hash(const proto::JobSpec& spec) {
+  proto::JobSpec canonical = spec;
+  canonical.clear_preset();
+  canonical.clear_checkpoint_every_s();
+  std::string bytes;
+  {
+    google::protobuf::io::StringOutputStream raw(&bytes);
+    google::protobuf::io::CodedOutputStream coded(&raw);
+    coded.SetSerializationDeterministic(true);
+    canonical.SerializeToCodedStream(&coded);
+  }
+  return hex64(fnv1a64(bytes.data(), bytes.size()));
+}
+
+std::vector<double> analysis_radii_mm(const proto::JobSpec& spec) {
+  if (spec.analysis_r_mm_size() > 0) {
+    return {spec.analysis_r_mm().begin(), spec.analysis_r_mm().end()};
+  }
+  const double R = spec.disk_radius_mm();
+  return {0.25 * R, 0.5 * R, 0.75 * R};  // 10, 20, 30 mm at R = 40 mm (SPEC §7)
+}
+
+}  // namespace pileflow::job

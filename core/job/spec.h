@@ -1,0 +1,49 @@
+#pragma once
+// The JobSpec in one place: presets (complete specs), the one validation function, the
+// `--set key=value` parser and the canonical hash that recognises identical jobs.
+#include <stdexcept>
+#include <string>
+#include <vector>
+
+#include "pileflow.pb.h"
+
+namespace pileflow::job {
+
+// A refused spec value. what() names the field, the value and what is allowed.
+class SpecError : public std::invalid_argument {
+ public:
+  SpecError(std::string field, const std::string& value, const std::string& allowed);
+  const std::string& field() const { return field_; }
+
+ private:
+  std::string field_;
+};
+
+std::vector<std::string> preset_names();
+
+// A complete, valid JobSpec for a preset (small-2d, small-3d, paper-2d, paper-3d).
+// Throws SpecError for an unknown name.
+proto::JobSpec preset(const std::string& name);
+
+// Sets one field from its text form, by the field's name in pileflow.proto. Repeated
+// fields take a comma-separated list. Throws SpecError for an unknown key or bad text.
+void set_field(proto::JobSpec& spec, const std::string& key, const std::string& value);
+
+// Parses "key=value" and calls set_field.
+void apply_assignment(proto::JobSpec& spec, const std::string& assignment);
+
+// The one validation function: throws SpecError for the first refused field.
+void validate(const proto::JobSpec& spec);
+
+// Canonical hash of everything that determines the result (execution-only fields such as
+// checkpoint_every_s and the informational preset name are excluded). 16 hex digits.
+std::string spec_hash(const proto::JobSpec& spec);
+
+// Analysis radii in mm: the spec's, or 1/4, 1/2, 3/4 of the disk radius (SPEC §7).
+std::vector<double> analysis_radii_mm(const proto::JobSpec& spec);
+
+// FNV-1a 64-bit over bytes; used for spec and state hashes.
+std::uint64_t fnv1a64(const void* data, std::size_t size, std::uint64_t seed = 1469598103934665603ULL);
+std::string hex64(std::uint64_t value);
+
+}  // namespace pileflow::job
