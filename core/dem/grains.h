@@ -1,0 +1,64 @@
+#pragma once
+// Grain state as structure of arrays (hot state) with the bookkeeping (ids, kinds) beside it.
+#include <cstdint>
+#include <vector>
+
+#include "core/dem/vec3.h"
+
+namespace pileflow::dem {
+
+enum class GrainKind : std::uint8_t { free, floor };
+
+struct Grains {
+  // Hot state, read and written by the step.
+  std::vector<Vec3> position, velocity, spin, force, torque;
+  std::vector<double> diameter, inverse_mass, inverse_inertia;
+  // Bookkeeping.
+  std::vector<std::uint64_t> id;
+  std::vector<GrainKind> kind;
+  std::vector<double> floor_base_z;  // resting centre height of floor grains (0 for free ones)
+
+  std::size_t size() const { return id.size(); }
+
+  void push_back(std::uint64_t grain_id, GrainKind grain_kind, const Vec3& x, const Vec3& v,
+                 const Vec3& w, double d, double inv_mass, double inv_inertia) {
+    position.push_back(x);
+    velocity.push_back(v);
+    spin.push_back(w);
+    force.push_back({});
+    torque.push_back({});
+    diameter.push_back(d);
+    inverse_mass.push_back(inv_mass);
+    inverse_inertia.push_back(inv_inertia);
+    id.push_back(grain_id);
+    kind.push_back(grain_kind);
+    floor_base_z.push_back(grain_kind == GrainKind::floor ? x.z : 0.0);
+  }
+
+  // Reorders every array: new index k holds old index order[k]. order may be shorter than
+  // size() (the grains it omits are removed).
+  void reorder(const std::vector<std::uint32_t>& order) {
+    permute(position, order);
+    permute(velocity, order);
+    permute(spin, order);
+    permute(force, order);
+    permute(torque, order);
+    permute(diameter, order);
+    permute(inverse_mass, order);
+    permute(inverse_inertia, order);
+    permute(id, order);
+    permute(kind, order);
+    permute(floor_base_z, order);
+  }
+
+ private:
+  template <class T>
+  static void permute(std::vector<T>& v, const std::vector<std::uint32_t>& order) {
+    std::vector<T> out;
+    out.reserve(order.size());
+    for (auto k : order) out.push_back(v[k]);
+    v.swap(out);
+  }
+};
+
+}  // namespace pileflow::dem

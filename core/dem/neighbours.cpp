@@ -1,0 +1,196 @@
+// Neighbour search: a cell grid with Verlet skin lists, rebuilt when grains may have moved
+// into contact range. Each rebuild also removes grains that left the disk, re-sorts the
+// grains by cell for memory locality, and carries every contact's tangential history over
+// by grain id (so it survives rebuilds, re-sorting and removals; SPEC §3).
+#include <algorithm>
+#include <cmath>
+#include <omp.h>
+
+#include "core/dem/world.h"
+
+namespace pileflow::dem {
+namespace {
+
+struct HistoryEntry {
+  std::uint64_t low, high;  // grain ids, low < high
+  Vec3 spring;              // oriented as (low - high)
+};
+
+bool key_less(const HistoryEntry& a, const HistoryEntry& b) {
+  return a.low != b.low ? a.low < b.low : a.high < b.high;
+}
+
+}  // namespace
+
+void World::rebuild_neighbours() {
+  ++rebuilds_;
+  rebuild_requested_ = false;
+
+  // Contact histories in id form, before indices change.
+  std::vector<HistoryEntry> history;
+  for (std::size_t p = 0; p < contacts_.size(); ++p) {
+    const Vec3& u = contacts_.spring[p];
+    if (u.x == 0.0 && u.y == 0.0 && u.z == 0.0) continue;
+    const std::uint64_t a = grains_.id[contacts_.first[p]], b = grains_.id[contacts_.second[p]];
+    history.push_back(a < b ? HistoryEntry{a, b, u} : HistoryEntry{b, a, -u});
+  }
+  std::sort(history.begin(), history.end(), key_less);
+
+  // Removal: grains below the floor top beyond the disk edge, and requested ones.
+  std::sort(pending_removal_.begin(), pending_removal_.end());
+  const std::size_t n_all = grains_.size();
+  std::vector<std::uint8_t> keep(n_all, 1);
+  const double r2_limit = config_.removal_radius * config_.removal_radius;
+  for (std::size_t i = 0; i < n_all; ++i) {
+    if (grains_.kind[i] != GrainKind::free) continue;
+    const Vec3& x = grains_.position[i];
+    const bool left_disk = x.z < 0.0 && x.x * x.x + x.y * x.y > r2_limit;
+    const bool requested =
+        std::binary_search(pending_removal_.begin(), pending_removal_.end(), grains_.id[i]);
+    if (left_disk || requested) {
+      keep[i] = 0;
+      ++removed_.count;
+      removed_.volume += grain_volume(grains_.diameter[i]);
+    }
+  }
+  pending_removal_.clear();
+
+  // Cell grid over the bounding box of the kept grains.
+  double max_d = 0.0;
+  Vec3 lo{1e300, 1e300, 1e300}, hi{-1e300, -1e300, -1e300};
+  std::size_t kept = 0;
+  for (std::size_t i = 0; i < n_all; ++i) {
+    if (!keep[i]) continue;
+    ++kept;
+    const Vec3& x = grains_.position[i];
+    lo = {std::min(lo.x, x.x), std::min(lo.y, x.y), std::min(lo.z, x.z)};
+    hi = {std::max(hi.x, x.x), std::max(hi.y, x.y), std::max(hi.z, x.z)};
+    max_d = std::max(max_d, grains_.diameter[i]);
+  }
+  const bool planar = config_.dimension == 2;
+  double cell = max_d + config_.skin;
+  auto cells_along = [&](double extent) {
+    return static_cast<std::int64_t>(std::floor(extent / cell)) + 1;
+  };
+  // A runaway grain must not make the grid huge: coarser cells stay correct.
+  while (kept > 0) {
+    const double cells = static_cast<double>(cells_along(hi.x - lo.x)) *
+                         static_cast<double>(planar ? 1 : cells_along(hi.y - lo.y)) *
+                         static_cast<double>(cells_along(hi.z - lo.z));
+    if (cells <= 8.0 * static_cast<double>(kept) + 4096.0) break;
+    cell *= 1.5;
+  }
+  const std::int64_t nx = kept ? cells_along(hi.x - lo.x) : 1;
+  const std::int64_t ny = (kept && !planar) ? cells_along(hi.y - lo.y) : 1;
+  const std::int64_t nz = kept ? cells_along(hi.z - lo.z) : 1;
+  const double inv_cell = 1.0 / cell;
+  auto cell_coord = [&](double v, double origin, std::int64_t count) {
+    auto c = static_cast<std::int64_t>(std::floor((v - origin) * inv_cell));
+    return std::clamp<std::int64_t>(c, 0, count - 1);
+  };
+  auto cell_of = [&](const Vec3& x) {
+    const std::int64_t cx = cell_coord(x.x, lo.x, nx);
+    const std::int64_t cy = planar ? 0 : cell_coord(x.y, lo.y, ny);
+    const std::int64_t cz = cell_coord(x.z, lo.z, nz);
+    return static_cast<std::size_t>((cz * ny + cy) * nx + cx);
+  };
+
+  // Counting sort of the kept grains by cell: the new grain order.
+  const std::size_t n_cells = static_cast<std::size_t>(nx * ny * nz);
+  std::vector<std::uint32_t> cell_start(n_cells + 1, 0);
+  std::vector<std::uint32_t> grain_cell(n_all, 0);
+  for (std::size_t i = 0; i < n_all; ++i) {
+    if (!keep[i]) continue;
+    grain_cell[i] = static_cast<std::uint32_t>(cell_of(grains_.position[i]));
+    ++cell_start[grain_cell[i] + 1];
+  }
+  for (std::size_t c = 0; c < n_cells; ++c) cell_start[c + 1] += cell_start[c];
+  std::vector<std::uint32_t> order(kept);
+  {
+    std::vector<std::uint32_t> fill(cell_start.begin(), cell_start.end() - 1);
+    for (std::size_t i = 0; i < n_all; ++i) {
+      if (keep[i]) order[fill[grain_cell[i]]++] = static_cast<std::uint32_t>(i);
+    }
+  }
+  grains_.reorder(order);
+  const std::size_t n = grains_.size();
+
+  // Candidate pairs within contact distance plus skin, j > i, floor-floor excluded.
+  const Vec3* x = grains_.position.data();
+  const double* d = grains_.diameter.data();
+  const GrainKind* kind = grains_.kind.data();
+  const double skin = config_.skin;
+  const int chunks = threads_;
+  std::vector<std::vector<std::uint32_t>> chunk_first(chunks), chunk_second(chunks);
+#pragma omp parallel for schedule(static, 1) num_threads(threads_)
+  for (int c = 0; c < chunks; ++c) {
+    const std::size_t begin = n * static_cast<std::size_t>(c) / static_cast<std::size_t>(chunks);
+    const std::size_t end = n * static_cast<std::size_t>(c + 1) / static_cast<std::size_t>(chunks);
+    auto& out_first = chunk_first[c];
+    auto& out_second = chunk_second[c];
+    for (std::size_t i = begin; i < end; ++i) {
+      const std::int64_t cx = cell_coord(x[i].x, lo.x, nx);
+      const std::int64_t cy = planar ? 0 : cell_coord(x[i].y, lo.y, ny);
+      const std::int64_t cz = cell_coord(x[i].z, lo.z, nz);
+      for (std::int64_t kz = std::max<std::int64_t>(cz - 1, 0); kz <= std::min(cz + 1, nz - 1); ++kz) {
+        for (std::int64_t ky = std::max<std::int64_t>(cy - 1, 0); ky <= std::min(cy + 1, ny - 1); ++ky) {
+          for (std::int64_t kx = std::max<std::int64_t>(cx - 1, 0); kx <= std::min(cx + 1, nx - 1); ++kx) {
+            const std::size_t cell_index = static_cast<std::size_t>((kz * ny + ky) * nx + kx);
+            for (std::uint32_t j = std::max<std::uint32_t>(cell_start[cell_index], static_cast<std::uint32_t>(i + 1));
+                 j < cell_start[cell_index + 1]; ++j) {
+              if (kind[i] == GrainKind::floor && kind[j] == GrainKind::floor) continue;
+              const Vec3 r = x[i] - x[j];
+              const double reach = 0.5 * (d[i] + d[j]) + skin;
+              if (dot(r, r) < reach * reach) {
+                out_first.push_back(static_cast<std::uint32_t>(i));
+                out_second.push_back(j);
+              }
+            }
+          }
+        }
+      }
+    }
+  }
+  // Chunks are joined in grain order, so the pair order does not depend on the threads.
+  ContactList next;
+  for (int c = 0; c < chunks; ++c) {
+    next.first.insert(next.first.end(), chunk_first[c].begin(), chunk_first[c].end());
+    next.second.insert(next.second.end(), chunk_second[c].begin(), chunk_second[c].end());
+  }
+  const std::size_t pairs = next.first.size();
+  next.spring.assign(pairs, Vec3{});
+  next.force.assign(pairs, Vec3{});
+  next.normal_cross_tangential.assign(pairs, Vec3{});
+
+  // History transfer by id.
+  if (!history.empty()) {
+    for (std::size_t p = 0; p < pairs; ++p) {
+      const std::uint64_t a = grains_.id[next.first[p]], b = grains_.id[next.second[p]];
+      const HistoryEntry key{std::min(a, b), std::max(a, b), {}};
+      auto it = std::lower_bound(history.begin(), history.end(), key, key_less);
+      if (it != history.end() && it->low == key.low && it->high == key.high) {
+        next.spring[p] = a < b ? it->spring : -it->spring;
+      }
+    }
+  }
+
+  // Per-grain pair ends in pair order.
+  next.grain_offset.assign(n + 1, 0);
+  for (std::size_t p = 0; p < pairs; ++p) {
+    ++next.grain_offset[next.first[p] + 1];
+    ++next.grain_offset[next.second[p] + 1];
+  }
+  for (std::size_t i = 0; i < n; ++i) next.grain_offset[i + 1] += next.grain_offset[i];
+  next.grain_entries.resize(2 * pairs);
+  {
+    std::vector<std::uint32_t> fill(next.grain_offset.begin(), next.grain_offset.end() - 1);
+    for (std::size_t p = 0; p < pairs; ++p) {
+      next.grain_entries[fill[next.first[p]]++] = static_cast<std::uint32_t>(2 * p);
+      next.grain_entries[fill[next.second[p]]++] = static_cast<std::uint32_t>(2 * p + 1);
+    }
+  }
+  contacts_ = std::move(next);
+  reference_position_ = grains_.position;
+}
+
+}  // namespace pileflow::dem

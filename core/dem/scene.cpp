@@ -1,0 +1,144 @@
+#include "core/dem/scene.h"
+
+#include <cmath>
+#include <cstdio>
+#include <numbers>
+#include <stdexcept>
+
+namespace pileflow::dem {
+namespace {
+
+using nlohmann::json;
+
+[[noreturn]] void refuse(const std::string& field, const std::string& value, const std::string& allowed) {
+  throw std::invalid_argument("scene: invalid " + field + " = " + value + ": allowed " + allowed);
+}
+
+double number(const json& object, const std::string& key, const std::string& path, double fallback,
+              double lo, double hi) {
+  const std::string field = path.empty() ? key : path + "." + key;
+  if (!object.contains(key)) return fallback;
+  const json& v = object.at(key);
+  if (!v.is_number()) refuse(field, v.dump(), "a number");
+  const double x = v.get<double>();
+  if (!std::isfinite(x) || x < lo || x > hi) {
+    refuse(field, v.dump(), "[" + json(lo).dump() + ", " + json(hi).dump() + "]");
+  }
+  return x;
+}
+
+Vec3 vector3(const json& grain, const std::string& key, const std::string& path, bool required) {
+  const std::string field = path + "." + key;
+  if (!grain.contains(key)) {
+    if (required) refuse(field, "missing", "an array of 3 numbers");
+    return {};
+  }
+  const json& v = grain.at(key);
+  if (!v.is_array() || v.size() != 3 || !v[0].is_number() || !v[1].is_number() || !v[2].is_number()) {
+    refuse(field, v.dump(), "an array of 3 numbers");
+  }
+  const Vec3 out{v[0].get<double>(), v[1].get<double>(), v[2].get<double>()};
+  if (!std::isfinite(dot(out, out))) refuse(field, v.dump(), "finite numbers");
+  return out;
+}
+
+void append_row(std::string& out, const char* format, auto... values) {
+  char buf[512];
+  const int n = std::snprintf(buf, sizeof buf, format, values...);
+  out.append(buf, static_cast<std::size_t>(n));
+}
+
+}  // namespace
+
+ParsedScene parse_scene(const json& scene, int threads) {
+  if (!scene.is_object()) refuse("scene", "not an object", "a JSON object");
+  ParsedScene out;
+  WorldConfig& config = out.scene.config;
+  const double dimension = number(scene, "dimension", "", 3, 2, 3);
+  if (dimension != 2 && dimension != 3) refuse("dimension", json(dimension).dump(), "2 or 3");
+  config.dimension = static_cast<int>(dimension);
+  const json contact = scene.value("contact", json::object());
+  const double k_n = number(contact, "k_n", "contact", 1e4, 1.0, 1e9);
+  const double kt_ratio = number(contact, "kt_over_kn", "contact", 2.0 / 7.0, 0.0, 1.0);
+  const double mu = number(contact, "mu_m", "contact", 0.8, 0.0, 100.0);
+  const double e = number(contact, "restitution", "contact", 0.8, 1e-6, 1.0);
+  const DerivedContact derived = derive_contact_law(k_n, kt_ratio, mu, e);
+  config.law = derived.law;
+  out.scene.collision_time = derived.collision_time;
+  config.gravity = number(scene, "gravity", "", 1.0, 0.0, 1e6);
+  // SPEC §3: a step coarser than t_col/10 is refused.
+  const double dt_fraction = number(scene, "dt_fraction", "", 20.0, 10.0, 1e7);
+  config.dt = derived.collision_time / dt_fraction;
+  config.max_overlap_fraction = number(scene, "max_overlap_fraction", "", 0.25, 1e-6, 1.0);
+  out.scene.duration = number(scene, "duration", "", 1.0, 0.0, 1e7);
+  out.scene.output_interval = number(scene, "output_interval", "", 0.01, 1e-9, 1e7);
+  const json floor = scene.value("floor", json::object());
+  config.floor.amplitude = number(floor, "amplitude", "floor", 0.0, 0.0, 1e3);
+  config.floor.angular_frequency = 2.0 * std::numbers::pi * number(floor, "frequency", "floor", 0.0, 0.0, 1e6);
+  config.floor.ramp_start = 0.0;
+  config.floor.ramp_duration = number(floor, "ramp", "floor", 0.0, 0.0, 1e7);
+  config.floor.phase_origin = 0.0;
+
+  if (!scene.contains("grains") || !scene.at("grains").is_array() || scene.at("grains").empty()) {
+    refuse("grains", scene.contains("grains") ? scene.at("grains").dump().substr(0, 60) : "missing",
+           "a non-empty array of grains");
+  }
+  // Skin: enough for the floor's excursion plus ordinary motion between rebuilds.
+  config.skin = 0.3 + config.floor.max_excursion();
+  out.world = std::make_unique<World>(config, threads);
+  const json& grains = scene.at("grains");
+  for (std::size_t k = 0; k < grains.size(); ++k) {
+    const std::string path = "grains[" + std::to_string(k) + "]";
+    const json& g = grains[k];
+    if (!g.is_object()) refuse(path, g.dump(), "an object");
+    const Vec3 x = vector3(g, "x", path, true);
+    const Vec3 v = vector3(g, "v", path, false);
+    const Vec3 w = vector3(g, "w", path, false);
+    const double d = number(g, "d", path, 1.0, 1e-3, 1e6);
+    bool is_floor = false;
+    if (g.contains("floor")) {
+      if (!g.at("floor").is_boolean()) refuse(path + ".floor", g.at("floor").dump(), "true or false");
+      is_floor = g.at("floor").get<bool>();
+    }
+    out.world->add_grain(x, v, w, d, is_floor ? GrainKind::floor : GrainKind::free);
+  }
+  return out;
+}
+
+SceneOutput run_scene(const json& scene_json, int threads) {
+  ParsedScene parsed = parse_scene(scene_json, threads);
+  World& world = *parsed.world;
+  const Scene& scene = parsed.scene;
+  SceneOutput out;
+  out.grains = world.grains().size();
+  out.trajectory_csv = "t,id,x,y,z,vx,vy,vz,wx,wy,wz\n";
+  out.energy_csv = "t,kinetic,rotational,potential,elastic,contacts\n";
+  std::vector<std::size_t> index_of(world.grains().size());
+  auto sample = [&](double t) {
+    const Grains& g = world.grains();
+    for (std::size_t i = 0; i < g.size(); ++i) index_of[g.id[i]] = i;
+    for (std::size_t k = 0; k < g.size(); ++k) {
+      const std::size_t i = index_of[k];
+      const Vec3 &x = g.position[i], &v = g.velocity[i], &w = g.spin[i];
+      append_row(out.trajectory_csv, "%.9g,%zu,%.17g,%.17g,%.17g,%.17g,%.17g,%.17g,%.17g,%.17g,%.17g\n", t, k,
+                 x.x, x.y, x.z, v.x, v.y, v.z, w.x, w.y, w.z);
+    }
+    const Energies e = world.energies();
+    append_row(out.energy_csv, "%.9g,%.17g,%.17g,%.17g,%.17g,%zu\n", t, e.kinetic, e.rotational, e.potential,
+               e.elastic, e.contacts);
+  };
+  world.prepare();
+  // Samples at whole multiples of the interval, each at the first step at or after it.
+  for (std::uint64_t k = 0;; ++k) {
+    const double target = static_cast<double>(k) * scene.output_interval;
+    if (target > scene.duration * (1.0 + 1e-12)) break;
+    world.advance_to(target - 0.5 * world.config().dt);
+    sample(world.time());
+  }
+  out.steps = world.steps();
+  out.simulated = world.time();
+  out.state_hash = world.state_hash();
+  return out;
+}
+
+}  // namespace pileflow::dem

@@ -1,0 +1,127 @@
+#pragma once
+// The DEM world: grains, contacts with history, the vibrating floor, and the step.
+// A step reads as stages: kick-drift -> floor -> neighbours (when needed) -> contacts and
+// forces -> kick. Deterministic for any thread count: each contact is computed on its own
+// (in parallel), then each grain sums its contacts in a fixed order.
+#include <cstdint>
+#include <limits>
+#include <string>
+#include <vector>
+
+#include "core/dem/contact_law.h"
+#include "core/dem/floor.h"
+#include "core/dem/grains.h"
+
+namespace pileflow::dem {
+
+struct WorldConfig {
+  int dimension = 3;  // 2: disks in the x-z plane spinning about y; 3: spheres
+  ContactLaw law;
+  double dt = 1e-3;
+  double gravity = 1.0;  // along -z
+  double skin = 0.3;     // Verlet skin beyond contact distance, core units (d)
+  // Free grains whose centre is below z = 0 and farther than this from the z axis leave
+  // the disk (SPEC §6) and are removed at the next neighbour rebuild.
+  double removal_radius = std::numeric_limits<double>::infinity();
+  // Blow-up: an overlap above this fraction of the smaller diameter stops the run.
+  double max_overlap_fraction = 0.25;
+  FloorMotion floor;
+};
+
+struct Energies {
+  double kinetic = 0.0, rotational = 0.0, potential = 0.0, elastic = 0.0;
+  std::size_t contacts = 0;
+  double total() const { return kinetic + rotational + potential + elastic; }
+};
+
+struct RemovalTally {
+  std::uint64_t count = 0;
+  double volume = 0.0;  // sum of grain volumes (3D) or areas (2D), core units
+};
+
+// Contacts as structure of arrays. Pair p joins grains first[p] < ... (indices into the
+// current grain order); spring[p] is its tangential history.
+struct ContactList {
+  std::vector<std::uint32_t> first, second;
+  std::vector<Vec3> spring;
+  std::vector<Vec3> force;                    // on `first`, last force evaluation
+  std::vector<Vec3> normal_cross_tangential;  // n x F_t
+  // Per grain, the pair ends in pair order: entry 2p for `first`, 2p+1 for `second`.
+  std::vector<std::uint32_t> grain_offset, grain_entries;
+  std::size_t size() const { return first.size(); }
+};
+
+class World {
+ public:
+  explicit World(const WorldConfig& config, int threads = 1);
+
+  // Adds a grain of diameter d with mass m (d)^2 (2D) or m (d)^3 (3D), m = 1 for d = 1
+  // (SPEC §2). Floor grains follow the floor motion from their current height.
+  std::uint64_t add_grain(const Vec3& position, const Vec3& velocity, const Vec3& spin,
+                          double diameter, GrainKind kind);
+
+  void step();
+  // Steps until time() >= t_end (whole steps).
+  void advance_to(double t_end);
+
+  double time() const { return time_origin_ + static_cast<double>(steps_) * config_.dt; }
+  std::uint64_t steps() const { return steps_; }
+  const WorldConfig& config() const { return config_; }
+  WorldConfig& mutable_config() { return config_; }
+  const Grains& grains() const { return grains_; }
+  const ContactList& contacts() const { return contacts_; }
+  const RemovalTally& removed() const { return removed_; }
+  std::size_t free_grain_count() const;
+  std::uint64_t neighbour_rebuilds() const { return rebuilds_; }
+  int threads() const { return threads_; }
+  void set_threads(int threads) { threads_ = threads < 1 ? 1 : threads; }
+
+  Energies energies() const;
+  double kinetic_energy_per_free_grain() const;
+  // Hash of the whole dynamic state (ids, positions, velocities, spins, springs, time).
+  std::string state_hash() const;
+
+  // Forces a neighbour rebuild (with re-sorting and history transfer) before the next
+  // force evaluation; the physics must not notice.
+  void request_rebuild() { rebuild_requested_ = true; }
+  // Removes the free grain with this id at the next rebuild (for tests and scenes).
+  void remove_grain(std::uint64_t grain_id);
+  // Resets the time origin: time() becomes t without stepping (used once, before running).
+  void set_time(double t);
+  // Evaluates forces for the current state (done automatically before the first step).
+  void prepare();
+
+  // Mass and moment of inertia of a grain of diameter d in this world (SPEC §2).
+  double grain_mass(double diameter) const;
+  double grain_inertia(double diameter) const;
+  double grain_volume(double diameter) const;
+
+ private:
+  friend struct WorldCodec;
+
+  void kick(double half_dt);
+  void drift_and_measure();
+  void move_floor(double t);
+  void rebuild_neighbours();
+  void compute_forces(double history_dt);
+  void check_finite() const;
+  [[noreturn]] void report_overlap() const;
+
+  WorldConfig config_;
+  int threads_ = 1;
+  Grains grains_;
+  ContactList contacts_;
+  std::vector<Vec3> reference_position_;  // positions at the last rebuild
+  std::vector<std::uint64_t> pending_removal_;
+  RemovalTally removed_;
+  std::uint64_t next_id_ = 0;
+  std::uint64_t steps_ = 0;
+  double time_origin_ = 0.0;
+  std::uint64_t rebuilds_ = 0;
+  bool prepared_ = false;
+  bool rebuild_requested_ = true;
+  double max_free_displacement_ = 0.0;
+  double max_floor_displacement_ = 0.0;
+};
+
+}  // namespace pileflow::dem
