@@ -1,0 +1,50 @@
+#pragma once
+// One backward-Euler step of the continuum model (SPEC §10) on a finite-volume mesh:
+//
+//     measure_i (h_i - h_i^old) / dt = w_in q_in(h) - w_out q_out(h),
+//
+// solved for h by Newton's method with a tridiagonal Jacobian and a backtracking line
+// search. The face fluxes are monotone (face_flux.h), so the backward-Euler map is
+// monotone and keeps h >= 0 for any step length; docs/ndt.md gives the argument.
+//
+// Conservation: with h* the Newton solution, the new state is written as the explicit
+// conservative update h = h^old - dt div q(h*). The volume change then equals minus the
+// edge outflow dt w_edge q_edge(h*) to round-off, whatever the Newton tolerance; h
+// differs from h* by the final residual.
+#include <optional>
+#include <vector>
+
+#include "core/ndt/mesh.h"
+#include "core/ndt/transport_law.h"
+
+namespace pileflow::ndt {
+
+struct NewtonSettings {
+  // Converged when max |residual| <= tolerance * (height scale + largest flux term).
+  double tolerance = 1e-12;
+  int max_iterations = 60;
+};
+
+struct StepOutcome {
+  int newton_iterations = 0;
+  double outflow_volume = 0.0;  // volume that left over the disk edge during the step
+};
+
+class ImplicitStep {
+ public:
+  ImplicitStep(const Mesh& mesh, const TransportLaw& law, NewtonSettings settings = {});
+
+  // Advances h by dt_s. Returns nullopt, leaving h unchanged, when Newton did not converge
+  // (the caller shortens the step).
+  std::optional<StepOutcome> advance(std::vector<double>& h, double dt_s) const;
+
+  // dh/dt = -div q on each cell for the heights h (mm/s): the spatial operator alone.
+  std::vector<double> rate_of_change(const std::vector<double>& h) const;
+
+ private:
+  Mesh mesh_;
+  TransportLaw law_;
+  NewtonSettings settings_;
+};
+
+}  // namespace pileflow::ndt

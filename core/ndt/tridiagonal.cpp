@@ -1,0 +1,23 @@
+#include "core/ndt/tridiagonal.h"
+
+#include <cassert>
+
+namespace pileflow::ndt {
+
+std::vector<double> solve_tridiagonal(const Tridiagonal& a, std::vector<double> rhs) {
+  const std::size_t n = a.size();
+  assert(rhs.size() == n && n > 0);
+  std::vector<double> upper_eliminated(n, 0.0);
+  double pivot = a.diagonal[0];
+  upper_eliminated[0] = a.upper[0] / pivot;
+  rhs[0] /= pivot;
+  for (std::size_t i = 1; i < n; ++i) {
+    pivot = a.diagonal[i] - a.lower[i] * upper_eliminated[i - 1];
+    upper_eliminated[i] = a.upper[i] / pivot;
+    rhs[i] = (rhs[i] - a.lower[i] * rhs[i - 1]) / pivot;
+  }
+  for (std::size_t i = n - 1; i-- > 0;) rhs[i] -= upper_eliminated[i] * rhs[i + 1];
+  return rhs;
+}
+
+}  // namespace pileflow::ndt
