@@ -1,0 +1,57 @@
+#pragma once
+// The fits of SPEC §8: the NDT law for v_bar (c, mu free; mu fixed), the same law for the
+// surface velocity (c_0), the fluidised layer h_s/h = a s, and the consistency check.
+#include <limits>
+#include <vector>
+
+#include "core/analysis/fit_result.h"
+
+namespace pileflow::analysis {
+
+// One point of a transport fit: slope s, thickness h and a velocity (v_bar or v_t0).
+struct TransportPoint {
+  double slope = 0.0;
+  double h_mm = 0.0;
+  double velocity_mm_s = 0.0;
+};
+
+struct NdtFitOptions {
+  double v_vib_mm_s = 0.0;  // A 2 pi f
+  double min_h_mm = 0.0;    // thinner points are refused as "too thin"
+  // Slope at which the model's value is reported; NaN: the median admitted slope.
+  double reference_slope = std::numeric_limits<double>::quiet_NaN();
+};
+
+// SPEC §8: v = (c v_vib / mu²) s / (1 - (s/mu)²).
+double ndt_velocity(double c, double mu, double v_vib_mm_s, double slope);
+
+// c and mu free ("ndt_bulk"). mu is kept above the steepest admitted slope (the model has
+// its pole at s = mu), so every point with a finite positive slope is admitted and the
+// admitted range [slope_min, slope_max] bounds mu from below; it is reported with it.
+FitResult fit_ndt_free(const std::vector<TransportPoint>& points, const NdtFitOptions& options);
+
+// c free with mu fixed (to the repose slope, or to a bulk fit's mu): points with s >= mu
+// are refused. `fit_name` / `parameter_name`: ("ndt_bulk_mu_fixed", "c") for v_bar,
+// ("ndt_surface", "c0") for the surface velocity.
+FitResult fit_ndt_mu_fixed(const std::vector<TransportPoint>& points, double mu,
+                           const NdtFitOptions& options, const std::string& fit_name = "ndt_bulk_mu_fixed",
+                           const std::string& parameter_name = "c");
+
+// The surface law: c0 with mu fixed (SPEC §8, "with mu from the bulk fit").
+FitResult fit_ndt_surface(const std::vector<TransportPoint>& surface_points, double mu,
+                          const NdtFitOptions& options);
+
+// One point of the layer fit.
+struct LayerPoint {
+  double slope = 0.0;
+  double h_mm = 0.0;
+  double h_s_mm = 0.0;
+};
+
+// h_s / h = a s through the origin ("layer", parameter a).
+FitResult fit_layer(const std::vector<LayerPoint>& points);
+
+// SPEC §8: v_bar_pred = v_t0 a s (1 - exp(-1 / (a s))).
+double v_bar_predicted(double v_t0_mm_s, double a, double slope);
+
+}  // namespace pileflow::analysis

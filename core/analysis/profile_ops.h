@@ -1,0 +1,16 @@
+#pragma once
+// Small operations on a profile sampled on a ProfileGrid.
+#include <vector>
+
+#include "core/analysis/frame.h"
+
+namespace pileflow::analysis {
+
+// h at r by linear interpolation between the two grid points around r; NaN outside the
+// grid or when either neighbour is NaN.
+double value_at(const ProfileGrid& grid, const std::vector<double>& h, double r_mm);
+
+// Point-by-point mean of two profiles on the same grid (NaN where either is NaN).
+std::vector<double> mean_profile(const std::vector<double>& a, const std::vector<double>& b);
+
+}  // namespace pileflow::analysis
