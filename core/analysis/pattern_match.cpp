@@ -6,6 +6,8 @@
 
 #include <Eigen/Dense>
 
+#include "core/analysis/profile_ops.h"
+
 namespace pileflow::analysis {
 namespace {
 
@@ -72,13 +74,6 @@ double correlation(const std::vector<double>& first_detrended, const std::vector
   return norm > 0.0 ? cross / norm : nan;
 }
 
-std::size_t nearest_frame(const std::vector<double>& t_s, double t) {
-  const auto it = std::lower_bound(t_s.begin(), t_s.end(), t);
-  if (it == t_s.end()) return t_s.size() - 1;
-  if (it == t_s.begin()) return 0;
-  const auto after = static_cast<std::size_t>(it - t_s.begin());
-  return (t - t_s[after - 1] <= t_s[after] - t) ? after - 1 : after;
-}
 
 double frame_interval(const std::vector<double>& t_s) {
   std::vector<double> steps;

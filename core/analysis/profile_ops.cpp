@@ -1,5 +1,6 @@
 #include "core/analysis/profile_ops.h"
 
+#include <algorithm>
 #include <cmath>
 #include <limits>
 #include <stdexcept>
@@ -23,6 +24,15 @@ std::vector<double> mean_profile(const std::vector<double>& a, const std::vector
   std::vector<double> out(a.size());
   for (std::size_t i = 0; i < a.size(); ++i) out[i] = 0.5 * (a[i] + b[i]);
   return out;
+}
+
+std::size_t nearest_frame(const std::vector<double>& t_s, double t) {
+  if (t_s.empty()) throw std::invalid_argument("nearest_frame: no frames");
+  const auto it = std::lower_bound(t_s.begin(), t_s.end(), t);
+  if (it == t_s.end()) return t_s.size() - 1;
+  if (it == t_s.begin()) return 0;
+  const auto after = static_cast<std::size_t>(it - t_s.begin());
+  return (t - t_s[after - 1] <= t_s[after] - t) ? after - 1 : after;
 }
 
 }  // namespace pileflow::analysis

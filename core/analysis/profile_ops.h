@@ -1,5 +1,6 @@
 #pragma once
 // Small operations on a profile sampled on a ProfileGrid.
+#include <cstddef>
 #include <vector>
 
 #include "core/analysis/frame.h"
@@ -12,5 +13,8 @@ double value_at(const ProfileGrid& grid, const std::vector<double>& h, double r_
 
 // Point-by-point mean of two profiles on the same grid (NaN where either is NaN).
 std::vector<double> mean_profile(const std::vector<double>& a, const std::vector<double>& b);
+
+// Index of the time in the increasing list t_s nearest t (ties go to the earlier).
+std::size_t nearest_frame(const std::vector<double>& t_s, double t);
 
 }  // namespace pileflow::analysis
