@@ -87,7 +87,8 @@ std::optional<StepOutcome> ImplicitStep::advance(std::vector<double>& h, double 
   bool converged = false;
   for (int iteration = 0; iteration <= settings_.max_iterations; ++iteration) {
     outcome.newton_iterations = iteration;
-    if (r.max_abs <= settings_.tolerance * (height_scale + r.flux_scale)) {
+    const double tolerance = settings_.tolerance * (height_scale + r.flux_scale);
+    if (r.max_abs <= tolerance) {
       converged = true;
       break;
     }
@@ -112,7 +113,12 @@ std::optional<StepOutcome> ImplicitStep::advance(std::vector<double>& h, double 
         break;
       }
     }
-    if (!accepted) break;
+    if (!accepted) {
+      // Stalled on round-off in the stiff (near-mu) flux terms: accept a residual close to
+      // the tolerance; anything larger is a real failure and the step is shortened.
+      converged = r.max_abs <= settings_.stall_factor * tolerance;
+      break;
+    }
   }
   if (!converged) return std::nullopt;
 

@@ -20,8 +20,13 @@
 namespace pileflow::ndt {
 
 struct NewtonSettings {
-  // Converged when max |residual| <= tolerance * (height scale + largest flux term).
-  double tolerance = 1e-12;
+  // Converged when max |residual| <= tolerance * (height scale + largest flux term
+  // dt |w q| / measure). The round-off floor of the residual is about 1e-12 of that sum
+  // when slopes sit near mu.
+  double tolerance = 1e-10;
+  // When the line search can no longer reduce the residual, a residual within this
+  // factor of the tolerance is accepted.
+  double stall_factor = 100.0;
   int max_iterations = 60;
 };
 

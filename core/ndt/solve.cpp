@@ -41,6 +41,10 @@ double advance_frame(const ImplicitStep& stepper, std::vector<double>& h, double
         stats.newton_iterations += static_cast<std::size_t>(outcome->newton_iterations);
         ++stats.steps;
         remaining -= step;
+        if (depth > 0) {
+          step *= 2.0;  // grow back towards the nominal step after a shortened one
+          --depth;
+        }
         if (remaining < 1e-12 * dt) remaining = 0.0;
       } else {
         if (++depth > 20) {
