@@ -1,0 +1,168 @@
+// pileflow submit / sweep: queue one job, or a grid of jobs with replicate seeds.
+#include <cmath>
+#include <iostream>
+#include <memory>
+#include <sstream>
+
+#include <google/protobuf/descriptor.h>
+
+#include "client/cmd_common.h"
+#include "client/command.h"
+#include "core/job/spec.h"
+
+namespace pileflow::client {
+namespace {
+
+struct SubmitOptions {
+  CommonOptions common;
+  std::string preset, spec_file;
+  std::vector<std::string> sets;
+  bool force = false;
+  int replicates = 1;
+};
+
+void add_spec_options(CLI::App& command, SubmitOptions& options, const std::string& set_help) {
+  command.add_option("--preset", options.preset, "preset to start from (small-2d, small-3d, paper-2d, paper-3d)");
+  command.add_option("--spec", options.spec_file, "JobSpec as JSON (field names of pileflow.proto)");
+  command.add_option("--set", options.sets, set_help)->allow_extra_args(false);
+  command.add_flag("--force", options.force, "run again even if an identical job exists");
+  add_common_options(command, options.common);
+}
+
+proto::Reply send_specs(const CommonOptions& common, const std::vector<proto::JobSpec>& specs, bool force) {
+  proto::Request request;
+  for (const auto& spec : specs) *request.mutable_submit()->add_specs() = spec;
+  request.mutable_submit()->set_force(force);
+  Connection connection(common.resolved());
+  return connection.call(request);
+}
+
+// "a,b,c" or "lo:hi:step" (inclusive of hi within a small tolerance).
+std::vector<std::string> grid_values(const std::string& key, const std::string& text) {
+  std::vector<std::string> values;
+  if (text.find(':') != std::string::npos) {
+    std::vector<double> parts;
+    std::stringstream in(text);
+    std::string part;
+    while (std::getline(in, part, ':')) {
+      std::size_t used = 0;
+      double value = 0;
+      try {
+        value = std::stod(part, &used);
+      } catch (const std::exception&) {
+        used = 0;
+      }
+      if (used != part.size() || part.empty() || !std::isfinite(value)) {
+        throw job::SpecError(key, text, "a range lo:hi:step of three numbers");
+      }
+      parts.push_back(value);
+    }
+    if (parts.size() != 3 || parts[2] <= 0 || parts[1] < parts[0]) {
+      throw job::SpecError(key, text, "a range lo:hi:step with lo <= hi and step > 0");
+    }
+    const double count = std::floor((parts[1] - parts[0]) / parts[2] + 1e-9);
+    if (count > 10000) throw job::SpecError(key, text, "a range of at most 10000 values");
+    for (int i = 0; i <= static_cast<int>(count); ++i) {
+      char buffer[64];
+      std::snprintf(buffer, sizeof buffer, "%.12g", parts[0] + i * parts[2]);
+      values.emplace_back(buffer);
+    }
+    return values;
+  }
+  std::stringstream in(text);
+  std::string item;
+  while (std::getline(in, item, ',')) {
+    if (!item.empty()) values.push_back(item);
+  }
+  if (values.empty()) throw job::SpecError(key, text, "at least one value");
+  return values;
+}
+
+// The Cartesian product of the --set grids, replicates innermost (seed, seed+1, ...).
+std::vector<proto::JobSpec> sweep_specs(const SubmitOptions& options) {
+  const proto::JobSpec base = spec_from_options(options.preset, options.spec_file, {});
+  std::vector<proto::JobSpec> specs = {base};
+  const auto* descriptor = proto::JobSpec::descriptor();
+  for (const auto& assignment : options.sets) {
+    const auto eq = assignment.find('=');
+    if (eq == std::string::npos || eq == 0) throw job::SpecError("--set", assignment, "key=value");
+    const std::string key = assignment.substr(0, eq), text = assignment.substr(eq + 1);
+    const auto* field = descriptor->FindFieldByName(key);
+    // A repeated field (a list such as analysis_r_mm) is one value, not a grid.
+    const auto values = field != nullptr && field->is_repeated() ? std::vector<std::string>{text} : grid_values(key, text);
+    std::vector<proto::JobSpec> expanded;
+    for (const auto& spec : specs) {
+      for (const auto& value : values) {
+        proto::JobSpec next = spec;
+        job::set_field(next, key, value);
+        expanded.push_back(std::move(next));
+      }
+    }
+    specs = std::move(expanded);
+  }
+  if (options.replicates < 1) throw std::invalid_argument("--replicates must be at least 1");
+  std::vector<proto::JobSpec> replicated;
+  for (const auto& spec : specs) {
+    for (int r = 0; r < options.replicates; ++r) {
+      proto::JobSpec next = spec;
+      next.set_seed(spec.seed() + static_cast<std::uint64_t>(r));
+      replicated.push_back(std::move(next));
+    }
+  }
+  for (const auto& spec : replicated) job::validate(spec);  // say which value is wrong before sending
+  return replicated;
+}
+
+void register_submit(CLI::App& app, int& exit_code) {
+  auto options = std::make_shared<SubmitOptions>();
+  auto* command = app.add_subcommand("submit", "queue a job on pileflowd");
+  add_spec_options(*command, *options, "override a spec field: key=value (repeatable)");
+  command->callback([options, &exit_code] {
+    run_guarded(exit_code, [&] {
+      const auto spec = spec_from_options(options->preset, options->spec_file, options->sets);
+      job::validate(spec);
+      const auto reply = send_specs(options->common, {spec}, options->force);
+      const bool existed = reply.existed_size() > 0 && reply.existed(0);
+      if (options->common.json) {
+        std::cout << nlohmann::json{{"id", reply.ids(0)}, {"existed", existed}}.dump() << "\n";
+      } else if (existed) {
+        std::cout << "job " << reply.ids(0) << " already exists with an identical spec (--force runs it again)\n";
+      } else {
+        std::cout << "job " << reply.ids(0) << " queued\n";
+      }
+      return kExitOk;
+    });
+  });
+}
+
+void register_sweep(CLI::App& app, int& exit_code) {
+  auto options = std::make_shared<SubmitOptions>();
+  auto* command = app.add_subcommand("sweep", "queue a grid of jobs: --set key=a,b,c or key=lo:hi:step");
+  add_spec_options(*command, *options, "a grid over a spec field: key=a,b,c or key=lo:hi:step (repeatable)");
+  command->add_option("--replicates", options->replicates, "seeds per grid point (seed, seed+1, ...)")
+      ->capture_default_str();
+  command->callback([options, &exit_code] {
+    run_guarded(exit_code, [&] {
+      const auto specs = sweep_specs(*options);
+      const auto reply = send_specs(options->common, specs, options->force);
+      int existing = 0;
+      for (bool existed : reply.existed()) existing += existed ? 1 : 0;
+      if (options->common.json) {
+        nlohmann::json out = {{"ids", reply.ids()}, {"existed", reply.existed()}, {"count", reply.ids_size()}};
+        std::cout << out.dump() << "\n";
+      } else {
+        std::cout << reply.ids_size() << " jobs (" << reply.ids_size() - existing << " queued, " << existing
+                  << " already existed):";
+        for (auto id : reply.ids()) std::cout << " " << id;
+        std::cout << "\n";
+      }
+      return kExitOk;
+    });
+  });
+}
+
+const RegisterCommand submit_command(register_submit);
+const RegisterCommand sweep_command(register_sweep);
+
+}  // namespace
+}  // namespace pileflow::client

@@ -1,0 +1,185 @@
+#include "server/daemon.h"
+
+#include <chrono>
+#include <iostream>
+#include <regex>
+#include <stdexcept>
+#include <vector>
+
+#include <zmq.hpp>
+#include <zmq_addon.hpp>
+
+#include "server/checkpoint_file.h"
+#include "server/handlers.h"
+#include "server/job_runner.h"
+#include "server/protocol.h"
+#include "server/scheduler.h"
+#include "server/store.h"
+#include "server/worker_pool.h"
+#include "server/zap.h"
+
+namespace pileflow::server {
+namespace {
+
+using Clock = std::chrono::steady_clock;
+
+// Larger requests are dropped by libzmq before they reach us.
+constexpr std::int64_t kMaxRequestBytes = 64LL << 20;
+
+class Loop {
+ public:
+  Loop(const DaemonConfig& config, zmq::context_t& context)
+      : config_(config),
+        store_(config.database),
+        checkpoints_(config.database.string() + ".checkpoints"),
+        pool_(config.workers),
+        router_(context, zmq::socket_type::router) {
+    for (auto id : store_.recover_after_crash()) {
+      std::cerr << "pileflowd: job " << id << " was running when the daemon stopped; it resumes\n";
+    }
+    if (config.users) {
+      zap_.emplace(context, zmq::socket_type::rep);
+      zap_->bind(std::string(protocol::kZapEndpoint));  // before any client can connect
+      router_.set(zmq::sockopt::curve_server, 1);
+      router_.set(zmq::sockopt::curve_secretkey, config.server_keys->secret_key);
+      router_.set(zmq::sockopt::zap_domain, std::string(protocol::kZapDomain));
+    }
+    router_.set(zmq::sockopt::linger, 0);
+    router_.set(zmq::sockopt::maxmsgsize, kMaxRequestBytes);
+    router_.bind(config.endpoint);
+    store_.append_event(0, "daemon", "pileflowd listening on " + router_.get(zmq::sockopt::last_endpoint));
+    std::cerr << "pileflowd: listening on " << router_.get(zmq::sockopt::last_endpoint) << ", store "
+              << config.database.string() << " (schema " << store_.schema_version() << "), " << config.workers
+              << " worker(s), " << (config.users ? "CURVE for " + std::to_string(config.users->size()) + " user(s)"
+                                                 : std::string("no authentication (loopback only)"))
+              << "\n";
+  }
+
+  void run(const std::atomic<bool>& stop) {
+    auto next_tick = Clock::now();
+    while (!stop) {
+      auto now = Clock::now();
+      if (now >= next_tick) {
+        dispatch_jobs();
+        next_tick = now + protocol::kSchedulerTick;
+      }
+      std::vector<zmq::pollitem_t> items = {{router_.handle(), 0, ZMQ_POLLIN, 0}};
+      if (zap_) items.push_back({zap_->handle(), 0, ZMQ_POLLIN, 0});
+      const auto timeout = std::chrono::duration_cast<std::chrono::milliseconds>(next_tick - Clock::now());
+      try {
+        zmq::poll(items, std::max(timeout, std::chrono::milliseconds(0)));
+      } catch (const zmq::error_t& e) {
+        if (e.num() == EINTR) continue;  // a signal; the loop condition sees the flag
+        throw;
+      }
+      if (items[0].revents & ZMQ_POLLIN) answer_request();
+      if (zap_ && (items[1].revents & ZMQ_POLLIN)) answer_zap(*zap_, *config_.users);
+    }
+    shut_down();
+  }
+
+ private:
+  void dispatch_jobs() {
+    try {
+      while (pool_.idle() > 0) {
+        const auto next = scheduler_.pick(store_.queued_by_owner());
+        if (!next) return;
+        auto job = store_.start(*next);
+        if (!job) return;
+        scheduler_.served(job->owner());
+        pool_.start(job->id(), [this, job = std::move(*job)](const JobFlags& flags) {
+          execute_job(store_, checkpoints_, job, config_.threads_per_job, flags);
+        });
+      }
+    } catch (const std::exception& e) {
+      std::cerr << "pileflowd: cannot dispatch queued jobs: " << e.what() << "\n";
+    }
+  }
+
+  void answer_request() {
+    std::vector<zmq::message_t> frames;
+    try {
+      if (!zmq::recv_multipart(router_, std::back_inserter(frames), zmq::recv_flags::dontwait)) return;
+    } catch (const zmq::error_t& e) {
+      std::cerr << "pileflowd: dropped a request: " << e.what() << "\n";
+      return;
+    }
+    if (frames.empty()) return;
+    // REQ clients send [identity][empty][request]; a DEALER may leave out the empty frame.
+    const bool delimited = frames.size() > 1 && frames[1].size() == 0;
+    const std::size_t first_body = delimited ? 2 : 1;
+    proto::Reply reply;
+    if (frames.size() != first_body + 1) {
+      reply.set_protocol_version(protocol::kVersion);
+      reply.set_code(proto::BAD_REQUEST);
+      reply.set_message("expected one request frame, got " + std::to_string(frames.size() - first_body));
+    } else {
+      Caller caller;
+      if (config_.users) caller = authenticated_caller(frames[first_body]);
+      HandlerContext context{store_, pool_, config_.users.has_value()};
+      reply = answer(context, frames[first_body].to_string(), caller);
+    }
+    std::vector<zmq::message_t> out;
+    out.emplace_back(frames[0].data(), frames[0].size());
+    if (delimited) out.emplace_back();
+    std::string bytes;
+    reply.SerializeToString(&bytes);
+    out.emplace_back(bytes.data(), bytes.size());
+    try {
+      zmq::send_multipart(router_, out, zmq::send_flags::dontwait);
+    } catch (const zmq::error_t& e) {
+      std::cerr << "pileflowd: could not send a reply: " << e.what() << "\n";
+    }
+  }
+
+  Caller authenticated_caller(zmq::message_t& message) const {
+    try {
+      const std::string name = message.gets("User-Id");
+      const User* user = config_.users->find_by_name(name);
+      return {name, user != nullptr && user->admin};
+    } catch (const zmq::error_t&) {
+      return {"", false};
+    }
+  }
+
+  void shut_down() {
+    std::cerr << "pileflowd: stopping; running jobs checkpoint and return to the queue\n";
+    for (auto id : pool_.shut_down()) store_.requeue(id, "the daemon stopped before it began");
+    store_.append_event(0, "daemon", "pileflowd stopped cleanly");
+  }
+
+  const DaemonConfig& config_;
+  Store store_;
+  CheckpointFiles checkpoints_;
+  WorkerPool pool_;
+  FairShareScheduler scheduler_;
+  zmq::socket_t router_;
+  std::optional<zmq::socket_t> zap_;
+};
+
+}  // namespace
+
+void check_endpoint_allowed(const std::string& endpoint, bool have_users) {
+  if (have_users) return;
+  static const std::regex loopback(R"(^(tcp://(127\.\d+\.\d+\.\d+|localhost|\[::1\]):(\d+|\*)|ipc://.+|inproc://.+)$)");
+  if (!std::regex_match(endpoint, loopback)) {
+    throw std::invalid_argument("refusing to bind " + endpoint +
+                                " without authentication: bind a loopback address (tcp://127.0.0.1:PORT), or give "
+                                "--users FILE and --server-key PREFIX to require CURVE keys");
+  }
+}
+
+void serve(const DaemonConfig& config, const std::atomic<bool>& stop) {
+  check_endpoint_allowed(config.endpoint, config.users.has_value());
+  if (config.users && !config.server_keys) {
+    throw std::invalid_argument("--users needs --server-key PREFIX (make one with `pileflow keygen --out PREFIX`)");
+  }
+  if (config.workers < 1) throw std::invalid_argument("--workers must be at least 1");
+  if (config.threads_per_job < 1) throw std::invalid_argument("--threads-per-job must be at least 1");
+  if (config.database.has_parent_path()) std::filesystem::create_directories(config.database.parent_path());
+  zmq::context_t context;
+  Loop loop(config, context);
+  loop.run(stop);
+}
+
+}  // namespace pileflow::server

@@ -1,0 +1,31 @@
+#pragma once
+// pileflowd's one poll loop: a ROUTER socket for requests, a ZAP socket for CURVE
+// authentication (with --users), and the scheduler tick that hands queued jobs to idle
+// workers. The loop exits when the stop flag turns true; running jobs then checkpoint
+// and go back to the queue.
+#include <atomic>
+#include <filesystem>
+#include <optional>
+#include <string>
+
+#include "server/keys.h"
+
+namespace pileflow::server {
+
+struct DaemonConfig {
+  std::filesystem::path database;
+  std::string endpoint;
+  int workers = 1;
+  int threads_per_job = 1;
+  std::optional<Users> users;       // CURVE required when set
+  std::optional<KeyPair> server_keys;
+};
+
+// Throws std::invalid_argument when the endpoint is not loopback and no users are given.
+void check_endpoint_allowed(const std::string& endpoint, bool have_users);
+
+// Runs until stop is true. Throws for a store that cannot be opened or an endpoint that
+// cannot be bound.
+void serve(const DaemonConfig& config, const std::atomic<bool>& stop);
+
+}  // namespace pileflow::server

@@ -1,0 +1,176 @@
+#include "server/handlers.h"
+
+#include <algorithm>
+
+#include "core/job/spec.h"
+#include "server/protocol.h"
+#include "server/request_error.h"
+#include "server/table.h"
+
+namespace pileflow::server {
+namespace {
+
+std::uint32_t clamp_limit(std::uint32_t asked, std::uint32_t fallback, std::uint32_t most) {
+  return asked == 0 ? fallback : std::min(asked, most);
+}
+
+proto::JobInfo require_job(Store& store, std::int64_t id, bool with_result) {
+  if (id <= 0) throw RequestError(proto::BAD_REQUEST, "a job id is a positive integer, not " + std::to_string(id));
+  auto job = store.job(id, with_result);
+  if (!job) throw RequestError(proto::NOT_FOUND, "no job " + std::to_string(id) + "; `pileflow ls` lists the jobs");
+  return *job;
+}
+
+void submit(HandlerContext& context, const proto::SubmitRequest& request, const Caller& caller,
+            proto::Reply& reply) {
+  if (request.specs_size() == 0) throw RequestError(proto::BAD_REQUEST, "submit carries no job spec");
+  if (request.specs_size() > protocol::kMaxSpecsPerSubmit) {
+    throw RequestError(proto::BAD_REQUEST, "a submit carries at most " + std::to_string(protocol::kMaxSpecsPerSubmit) +
+                                               " specs, not " + std::to_string(request.specs_size()));
+  }
+  std::vector<proto::JobSpec> specs(request.specs().begin(), request.specs().end());
+  for (std::size_t i = 0; i < specs.size(); ++i) {
+    try {
+      job::validate(specs[i]);
+    } catch (const job::SpecError& e) {
+      const std::string which = specs.size() > 1 ? "spec " + std::to_string(i + 1) + " of " + std::to_string(specs.size()) + ": " : "";
+      throw RequestError(proto::INVALID_SPEC, which + e.what());
+    }
+  }
+  for (const auto& outcome : context.store.submit(specs, caller.name, request.force())) {
+    reply.add_ids(outcome.id);
+    reply.add_existed(outcome.existed);
+  }
+}
+
+void list(HandlerContext& context, const proto::ListRequest& request, proto::Reply& reply) {
+  if (!request.state().empty() && request.state() != protocol::kQueued && request.state() != protocol::kRunning &&
+      !protocol::is_terminal_state(request.state())) {
+    throw RequestError(proto::BAD_REQUEST, "unknown state " + request.state() +
+                                               "; allowed: queued, running, succeeded, failed, cancelled");
+  }
+  ListFilter filter{request.state(), request.owner(), request.preset(),
+                    clamp_limit(request.limit(), protocol::kDefaultListLimit, protocol::kMaxListLimit),
+                    request.before_id()};
+  for (auto& job : context.store.list(filter)) *reply.add_jobs() = std::move(job);
+}
+
+void cancel(HandlerContext& context, const proto::CancelRequest& request, const Caller& caller,
+            proto::Reply& reply) {
+  const auto job = require_job(context.store, request.id(), false);
+  if (job.owner() != caller.name && !caller.admin) {
+    throw RequestError(proto::PERMISSION_DENIED, "job " + std::to_string(job.id()) + " belongs to " + job.owner() +
+                                                     "; only " + job.owner() + " or an admin may cancel it");
+  }
+  switch (context.store.cancel(job.id())) {
+    case CancelOutcome::cancelled:
+      reply.set_message("job " + std::to_string(job.id()) + " cancelled before it started");
+      return;
+    case CancelOutcome::running:
+      if (!context.pool.cancel(job.id())) {
+        throw RequestError(proto::CONFLICT, "job " + std::to_string(job.id()) + " is just finishing; see `pileflow show " +
+                                                std::to_string(job.id()) + "`");
+      }
+      context.store.append_event(job.id(), "cancel", "cancel requested by " + caller.name);
+      reply.set_message("job " + std::to_string(job.id()) + " is stopping");
+      return;
+    case CancelOutcome::already_finished:
+      throw RequestError(proto::CONFLICT, "job " + std::to_string(job.id()) + " already " + job.state());
+  }
+}
+
+void events(HandlerContext& context, const proto::EventsRequest& request, proto::Reply& reply) {
+  if (request.job_id() != 0) require_job(context.store, request.job_id(), false);
+  const auto limit = clamp_limit(request.limit(), protocol::kDefaultEventsLimit, protocol::kMaxEventsLimit);
+  for (auto& event : context.store.events(request.job_id(), request.after_id(), limit)) {
+    *reply.add_events() = std::move(event);
+  }
+}
+
+void table(HandlerContext& context, const proto::TableRequest& request, proto::Reply& reply) {
+  const std::vector<std::string> by(request.by().begin(), request.by().end());
+  reply.set_table_json(fit_table(context.store.fit_rows(request.preset()), by).dump());
+}
+
+void export_files(HandlerContext& context, const proto::ExportRequest& request, proto::Reply& reply) {
+  const auto job = require_job(context.store, request.id(), true);
+  if (job.state() != protocol::kSucceeded) {
+    throw RequestError(proto::CONFLICT, "job " + std::to_string(job.id()) + " is " + job.state() +
+                                            "; only succeeded jobs have results to export");
+  }
+  for (auto& [name, content] : context.store.files(job.id())) (*reply.mutable_files())[name] = std::move(content);
+  *reply.add_jobs() = job;
+}
+
+Caller identify(const HandlerContext& context, const proto::Request& request, const Caller& authenticated) {
+  if (context.authenticated) return authenticated;
+  const std::string& name = request.claimed_user();
+  if (name.empty()) return {"anonymous", false};
+  const bool printable = name.size() <= 64 && std::all_of(name.begin(), name.end(), [](char c) {
+    return std::isalnum(static_cast<unsigned char>(c)) || c == '_' || c == '-' || c == '.' || c == '@';
+  });
+  if (!printable) throw RequestError(proto::BAD_REQUEST, "a user name is at most 64 letters, digits, _ - . @");
+  return {name, false};
+}
+
+void dispatch(HandlerContext& context, const proto::Request& request, const Caller& caller, proto::Reply& reply) {
+  switch (request.body_case()) {
+    case proto::Request::kSubmit:
+      return submit(context, request.submit(), caller, reply);
+    case proto::Request::kList:
+      return list(context, request.list(), reply);
+    case proto::Request::kShow:
+      *reply.add_jobs() = require_job(context.store, request.show().id(), true);
+      return;
+    case proto::Request::kCancel:
+      return cancel(context, request.cancel(), caller, reply);
+    case proto::Request::kEvents:
+      return events(context, request.events(), reply);
+    case proto::Request::kTable:
+      return table(context, request.table(), reply);
+    case proto::Request::kExport:
+      return export_files(context, request.export_(), reply);
+    case proto::Request::kPing:
+      reply.set_user(caller.name);
+      reply.set_message("pileflowd protocol " + std::to_string(protocol::kVersion) + ", store schema " +
+                        std::to_string(context.store.schema_version()));
+      return;
+    case proto::Request::BODY_NOT_SET:
+      throw RequestError(proto::BAD_REQUEST, "the request names no operation");
+  }
+  throw RequestError(proto::BAD_REQUEST, "unknown operation " + std::to_string(request.body_case()));
+}
+
+}  // namespace
+
+proto::Reply answer(HandlerContext& context, const std::string& request_bytes, const Caller& authenticated_caller) {
+  proto::Reply reply;
+  reply.set_protocol_version(protocol::kVersion);
+  reply.set_code(proto::OK);
+  try {
+    proto::Request request;
+    if (!request.ParseFromString(request_bytes)) {
+      throw RequestError(proto::BAD_REQUEST, "the " + std::to_string(request_bytes.size()) +
+                                                 " bytes received are not a pileflow Request message");
+    }
+    if (request.protocol_version() != protocol::kVersion) {
+      throw RequestError(proto::BAD_VERSION, "protocol version " + std::to_string(request.protocol_version()) +
+                                                 " is not spoken here (this pileflowd speaks " +
+                                                 std::to_string(protocol::kVersion) + "); use a matching pileflow");
+    }
+    dispatch(context, request, identify(context, request, authenticated_caller), reply);
+  } catch (const RequestError& e) {
+    reply.Clear();
+    reply.set_protocol_version(protocol::kVersion);
+    reply.set_code(e.code());
+    reply.set_message(e.what());
+  } catch (const std::exception& e) {
+    reply.Clear();
+    reply.set_protocol_version(protocol::kVersion);
+    reply.set_code(proto::INTERNAL);
+    reply.set_message(std::string("pileflowd could not answer: ") + e.what());
+  }
+  return reply;
+}
+
+}  // namespace pileflow::server

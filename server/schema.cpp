@@ -1,0 +1,110 @@
+#include "server/schema.h"
+
+#include <array>
+#include <string>
+
+namespace pileflow::server {
+namespace {
+
+// Migration i brings the store from version i to i + 1. Append; never edit a shipped one.
+constexpr std::array kMigrations = {
+    R"sql(
+CREATE TABLE jobs (
+  id INTEGER PRIMARY KEY,
+  state TEXT NOT NULL CHECK (state IN ('queued','running','succeeded','failed','cancelled')),
+  owner TEXT NOT NULL,
+  preset TEXT NOT NULL,
+  spec BLOB NOT NULL,
+  spec_hash TEXT NOT NULL,
+  progress REAL NOT NULL DEFAULT 0,
+  stage TEXT NOT NULL DEFAULT '',
+  error TEXT NOT NULL DEFAULT '',
+  attempts INTEGER NOT NULL DEFAULT 0,
+  submitted_unix REAL NOT NULL,
+  started_unix REAL,
+  finished_unix REAL
+);
+CREATE INDEX jobs_by_state ON jobs(state, id);
+CREATE INDEX jobs_by_owner ON jobs(owner, id);
+CREATE INDEX jobs_by_preset ON jobs(preset, id);
+CREATE INDEX jobs_by_hash ON jobs(spec_hash);
+
+CREATE TABLE events (
+  id INTEGER PRIMARY KEY,
+  job_id INTEGER REFERENCES jobs(id),
+  wall_time_unix REAL NOT NULL,
+  kind TEXT NOT NULL,
+  message TEXT NOT NULL,
+  sim_time_s REAL NOT NULL DEFAULT 0
+);
+CREATE INDEX events_by_job ON events(job_id, id);
+CREATE TRIGGER events_append_only_update BEFORE UPDATE ON events
+  BEGIN SELECT RAISE(ABORT, 'events are append-only'); END;
+CREATE TRIGGER events_append_only_delete BEFORE DELETE ON events
+  BEGIN SELECT RAISE(ABORT, 'events are append-only'); END;
+
+CREATE TABLE results (
+  job_id INTEGER PRIMARY KEY REFERENCES jobs(id),
+  result BLOB NOT NULL,
+  state_hash TEXT NOT NULL,
+  repose_slope REAL,
+  grains_initial INTEGER NOT NULL,
+  grains_removed INTEGER NOT NULL,
+  wall_s REAL NOT NULL,
+  summary_json TEXT NOT NULL
+);
+
+CREATE TABLE fits (
+  job_id INTEGER NOT NULL REFERENCES results(job_id),
+  fit TEXT NOT NULL,
+  parameter TEXT NOT NULL,
+  value REAL,
+  std_error REAL,
+  points_used INTEGER NOT NULL,
+  chi2_per_dof REAL,
+  r_squared REAL,
+  PRIMARY KEY (job_id, fit, parameter)
+);
+
+CREATE TABLE measurements (
+  job_id INTEGER NOT NULL REFERENCES results(job_id),
+  t_s REAL, r_mm REAL, h_mm REAL, slope REAL, q_mm2_s REAL,
+  v_bar_mm_s REAL, v_t0_mm_s REAL, h_s_mm REAL
+);
+CREATE INDEX measurements_by_job ON measurements(job_id);
+
+-- profiles.csv, velocity_profiles.csv, measurements.csv and fits.json as the core wrote them.
+CREATE TABLE result_files (
+  job_id INTEGER NOT NULL REFERENCES results(job_id),
+  name TEXT NOT NULL,
+  content BLOB NOT NULL,
+  PRIMARY KEY (job_id, name)
+);
+)sql",
+};
+
+int user_version(Database& db) {
+  auto statement = db.prepare("PRAGMA user_version");
+  statement.step();
+  return static_cast<int>(statement.column_int(0));
+}
+
+}  // namespace
+
+int latest_schema_version() { return static_cast<int>(kMigrations.size()); }
+
+void migrate(Database& db) {
+  const int found = user_version(db);
+  if (found > latest_schema_version()) {
+    throw StoreError("the store has schema version " + std::to_string(found) + " but this pileflowd knows up to " +
+                     std::to_string(latest_schema_version()) + "; use a newer pileflowd");
+  }
+  for (int version = found; version < latest_schema_version(); ++version) {
+    Transaction transaction(db);
+    db.exec(kMigrations[static_cast<std::size_t>(version)]);
+    db.exec("PRAGMA user_version = " + std::to_string(version + 1));
+    transaction.commit();
+  }
+}
+
+}  // namespace pileflow::server

@@ -1,0 +1,432 @@
+#include "server/store.h"
+
+#include <chrono>
+#include <cmath>
+#include <sstream>
+
+#include "core/job/spec.h"
+#include "server/protocol.h"
+#include "server/schema.h"
+
+namespace pileflow::server {
+namespace {
+
+constexpr const char* kJobColumns =
+    "id, state, owner, spec, spec_hash, progress, stage, error, attempts, submitted_unix, "
+    "COALESCE(started_unix, 0), COALESCE(finished_unix, 0)";
+
+proto::JobInfo read_job(const Statement& row) {
+  proto::JobInfo info;
+  info.set_id(row.column_int(0));
+  info.set_state(row.column_text(1));
+  info.set_owner(row.column_text(2));
+  if (!info.mutable_spec()->ParseFromString(row.column_blob(3))) {
+    throw StoreError("the stored spec of job " + std::to_string(info.id()) + " does not parse");
+  }
+  info.set_spec_hash(row.column_text(4));
+  info.set_progress(row.column_double(5));
+  info.set_stage(row.column_text(6));
+  info.set_error(row.column_text(7));
+  info.set_attempts(static_cast<std::uint32_t>(row.column_int(8)));
+  info.set_submitted_unix(row.column_double(9));
+  info.set_started_unix(row.column_double(10));
+  info.set_finished_unix(row.column_double(11));
+  return info;
+}
+
+// Binds a CSV cell: empty, nan and inf become NULL (SQLite has no NaN).
+void bind_cell(Statement& statement, int index, const std::string& cell) {
+  char* end = nullptr;
+  const double value = std::strtod(cell.c_str(), &end);
+  if (cell.empty() || end == cell.c_str() || !std::isfinite(value)) {
+    statement.bind_null(index);
+  } else {
+    statement.bind(index, value);
+  }
+}
+
+std::vector<std::string> split_csv_line(const std::string& line) {
+  std::vector<std::string> cells;
+  std::stringstream in(line);
+  std::string cell;
+  while (std::getline(in, cell, ',')) cells.push_back(cell);
+  return cells;
+}
+
+// measurements.csv into typed rows, by column name, so a reordered or extended file
+// still lands in the right columns.
+void insert_measurements(Database& db, std::int64_t job_id, const std::string& csv) {
+  static const std::vector<std::string> kColumns = {"t_s",        "r_mm",       "h_mm",     "slope",
+                                                    "q_mm2_s",    "v_bar_mm_s", "v_t0_mm_s", "h_s_mm"};
+  std::stringstream in(csv);
+  std::string line;
+  if (!std::getline(in, line)) return;
+  const auto header = split_csv_line(line);
+  std::vector<int> source(kColumns.size(), -1);
+  for (std::size_t c = 0; c < kColumns.size(); ++c) {
+    for (std::size_t h = 0; h < header.size(); ++h) {
+      if (header[h] == kColumns[c]) source[c] = static_cast<int>(h);
+    }
+  }
+  auto insert = db.prepare(
+      "INSERT INTO measurements (job_id, t_s, r_mm, h_mm, slope, q_mm2_s, v_bar_mm_s, v_t0_mm_s, h_s_mm) "
+      "VALUES (?, ?, ?, ?, ?, ?, ?, ?, ?)");
+  while (std::getline(in, line)) {
+    if (line.empty()) continue;
+    const auto cells = split_csv_line(line);
+    insert.bind(1, job_id);
+    for (std::size_t c = 0; c < kColumns.size(); ++c) {
+      const int s = source[c];
+      bind_cell(insert, static_cast<int>(c) + 2,
+                s >= 0 && static_cast<std::size_t>(s) < cells.size() ? cells[static_cast<std::size_t>(s)] : "");
+    }
+    insert.run();
+  }
+}
+
+void bind_finite(Statement& statement, int index, double value) {
+  if (std::isfinite(value)) {
+    statement.bind(index, value);
+  } else {
+    statement.bind_null(index);
+  }
+}
+
+}  // namespace
+
+double unix_now() {
+  return std::chrono::duration<double>(std::chrono::system_clock::now().time_since_epoch()).count();
+}
+
+Store::Store(const std::filesystem::path& path) : db_(path.string()) {
+  db_.exec("PRAGMA busy_timeout = 5000");
+  {
+    auto mode = db_.prepare("PRAGMA journal_mode = WAL");
+    mode.step();
+    if (mode.column_text(0) != "wal") {
+      throw StoreError("the store " + path.string() + " cannot use a WAL journal (got " + mode.column_text(0) +
+                       "); put it on a local file system");
+    }
+  }
+  db_.exec("PRAGMA foreign_keys = ON");
+  db_.exec("PRAGMA synchronous = FULL");
+  migrate(db_);
+}
+
+int Store::schema_version() {
+  std::lock_guard lock(mutex_);
+  auto statement = db_.prepare("PRAGMA user_version");
+  statement.step();
+  return static_cast<int>(statement.column_int(0));
+}
+
+std::vector<SubmitOutcome> Store::submit(const std::vector<proto::JobSpec>& specs, const std::string& owner,
+                                         bool force) {
+  std::lock_guard lock(mutex_);
+  Transaction transaction(db_);
+  auto find = db_.prepare(
+      "SELECT id FROM jobs WHERE spec_hash = ? AND state IN ('queued','running','succeeded') "
+      "ORDER BY (state = 'succeeded') DESC, id LIMIT 1");
+  auto insert = db_.prepare(
+      "INSERT INTO jobs (state, owner, preset, spec, spec_hash, submitted_unix) VALUES ('queued', ?, ?, ?, ?, ?)");
+  std::vector<SubmitOutcome> outcomes;
+  outcomes.reserve(specs.size());
+  const double now = unix_now();
+  for (const auto& spec : specs) {
+    const std::string hash = job::spec_hash(spec);
+    if (!force) {
+      find.bind(1, hash);
+      if (find.step()) {
+        outcomes.push_back({find.column_int(0), true});
+        find.reset();
+        continue;
+      }
+      find.reset();
+    }
+    std::string bytes;
+    spec.SerializeToString(&bytes);
+    insert.bind(1, owner).bind(2, spec.preset()).bind_blob(3, bytes).bind(4, hash).bind(5, now);
+    insert.run();
+    const auto id = db_.last_insert_id();
+    outcomes.push_back({id, false});
+    append_event_locked(id, "state", "queued by " + owner + " (spec " + hash + ")", 0.0);
+  }
+  transaction.commit();
+  return outcomes;
+}
+
+std::optional<proto::JobInfo> Store::job(std::int64_t id, bool with_result) {
+  std::lock_guard lock(mutex_);
+  auto select = db_.prepare(std::string("SELECT ") + kJobColumns + " FROM jobs WHERE id = ?");
+  select.bind(1, id);
+  if (!select.step()) return std::nullopt;
+  proto::JobInfo info = read_job(select);
+  if (with_result) {
+    auto result = db_.prepare("SELECT result FROM results WHERE job_id = ?");
+    result.bind(1, id);
+    if (result.step() && !info.mutable_result()->ParseFromString(result.column_blob(0))) {
+      throw StoreError("the stored result of job " + std::to_string(id) + " does not parse");
+    }
+  }
+  return info;
+}
+
+std::vector<proto::JobInfo> Store::list(const ListFilter& filter) {
+  std::lock_guard lock(mutex_);
+  std::string sql = std::string("SELECT ") + kJobColumns + " FROM jobs WHERE 1";
+  if (!filter.state.empty()) sql += " AND state = ?1";
+  if (!filter.owner.empty()) sql += " AND owner = ?2";
+  if (!filter.preset.empty()) sql += " AND preset = ?3";
+  if (filter.before_id > 0) sql += " AND id < ?4";
+  sql += " ORDER BY id DESC LIMIT ?5";
+  auto select = db_.prepare(sql);
+  if (!filter.state.empty()) select.bind(1, filter.state);
+  if (!filter.owner.empty()) select.bind(2, filter.owner);
+  if (!filter.preset.empty()) select.bind(3, filter.preset);
+  if (filter.before_id > 0) select.bind(4, filter.before_id);
+  select.bind(5, static_cast<std::int64_t>(filter.limit));
+  std::vector<proto::JobInfo> jobs;
+  while (select.step()) jobs.push_back(read_job(select));
+  return jobs;
+}
+
+void Store::append_event(std::int64_t job_id, const std::string& kind, const std::string& message,
+                         double sim_time_s) {
+  std::lock_guard lock(mutex_);
+  append_event_locked(job_id, kind, message, sim_time_s);
+}
+
+void Store::append_event_locked(std::int64_t job_id, const std::string& kind, const std::string& message,
+                                double sim_time_s) {
+  auto insert =
+      db_.prepare("INSERT INTO events (job_id, wall_time_unix, kind, message, sim_time_s) VALUES (?, ?, ?, ?, ?)");
+  if (job_id > 0) {
+    insert.bind(1, job_id);
+  } else {
+    insert.bind_null(1);
+  }
+  insert.bind(2, unix_now()).bind(3, kind).bind(4, message);
+  bind_finite(insert, 5, sim_time_s);
+  insert.run();
+}
+
+std::vector<proto::Event> Store::events(std::int64_t job_id, std::int64_t after_id, std::uint32_t limit) {
+  std::lock_guard lock(mutex_);
+  auto select = db_.prepare(
+      job_id > 0 ? "SELECT id, job_id, wall_time_unix, kind, message, sim_time_s FROM events "
+                   "WHERE job_id = ?1 AND id > ?2 ORDER BY id LIMIT ?3"
+                 : "SELECT id, COALESCE(job_id, 0), wall_time_unix, kind, message, sim_time_s FROM events "
+                   "WHERE id > ?2 ORDER BY id LIMIT ?3");
+  if (job_id > 0) select.bind(1, job_id);
+  select.bind(2, after_id).bind(3, static_cast<std::int64_t>(limit));
+  std::vector<proto::Event> events;
+  while (select.step()) {
+    proto::Event& event = events.emplace_back();
+    event.set_id(select.column_int(0));
+    event.set_job_id(select.column_int(1));
+    event.set_wall_time_unix(select.column_double(2));
+    event.set_kind(select.column_text(3));
+    event.set_message(select.column_text(4));
+    event.set_sim_time_s(select.column_double(5));
+  }
+  return events;
+}
+
+std::vector<OwnerQueue> Store::queued_by_owner() {
+  std::lock_guard lock(mutex_);
+  auto select = db_.prepare(
+      "SELECT q.owner, q.first_id, "
+      "  (SELECT count(*) FROM jobs r WHERE r.state = 'running' AND r.owner = q.owner) "
+      "FROM (SELECT owner, min(id) AS first_id FROM jobs WHERE state = 'queued' GROUP BY owner) q");
+  std::vector<OwnerQueue> owners;
+  while (select.step()) {
+    owners.push_back({select.column_text(0), select.column_int(1), static_cast<int>(select.column_int(2))});
+  }
+  return owners;
+}
+
+std::optional<proto::JobInfo> Store::start(std::int64_t id) {
+  std::lock_guard lock(mutex_);
+  Transaction transaction(db_);
+  auto update = db_.prepare(
+      "UPDATE jobs SET state = 'running', attempts = attempts + 1, started_unix = ?, error = '' "
+      "WHERE id = ? AND state = 'queued'");
+  update.bind(1, unix_now()).bind(2, id);
+  update.run();
+  if (db_.changes() == 0) return std::nullopt;
+  auto select = db_.prepare(std::string("SELECT ") + kJobColumns + " FROM jobs WHERE id = ?");
+  select.bind(1, id);
+  select.step();
+  proto::JobInfo info = read_job(select);
+  append_event_locked(id, "state", "running (attempt " + std::to_string(info.attempts()) + ")", 0.0);
+  transaction.commit();
+  return info;
+}
+
+void Store::set_progress(std::int64_t id, double fraction, const std::string& stage) {
+  std::lock_guard lock(mutex_);
+  auto update = db_.prepare("UPDATE jobs SET progress = ?, stage = ? WHERE id = ? AND state = 'running'");
+  update.bind(1, std::isfinite(fraction) ? fraction : 0.0).bind(2, stage).bind(3, id);
+  update.run();
+}
+
+void Store::set_state_locked(std::int64_t id, std::string_view from, std::string_view to,
+                             const std::string& message) {
+  auto update = db_.prepare(
+      "UPDATE jobs SET state = ?, error = ?, "
+      "finished_unix = CASE WHEN ? THEN ? ELSE NULL END, "
+      "progress = CASE WHEN ? = 'succeeded' THEN 1.0 ELSE progress END "
+      "WHERE id = ? AND state = ?");
+  const bool terminal = protocol::is_terminal_state(to);
+  update.bind(1, to).bind(2, to == protocol::kFailed ? message : std::string());
+  update.bind(3, static_cast<std::int64_t>(terminal)).bind(4, unix_now()).bind(5, to);
+  update.bind(6, id).bind(7, from);
+  update.run();
+  if (db_.changes() == 0) {
+    throw StoreError("job " + std::to_string(id) + " is not " + std::string(from) + "; cannot make it " +
+                     std::string(to));
+  }
+  append_event_locked(id, to == protocol::kFailed ? "failure" : "state",
+                      message.empty() ? std::string(to) : std::string(to) + ": " + message, 0.0);
+}
+
+void Store::finish_succeeded(std::int64_t id, const job::Output& output) {
+  std::lock_guard lock(mutex_);
+  Transaction transaction(db_);
+  proto::Result result = output.result;
+  result.set_job_id(id);
+  if (result.summary_json().empty()) result.set_summary_json(output.summary.dump());
+  std::string bytes;
+  result.SerializeToString(&bytes);
+  auto insert = db_.prepare(
+      "INSERT INTO results (job_id, result, state_hash, repose_slope, grains_initial, grains_removed, wall_s, "
+      "summary_json) VALUES (?, ?, ?, ?, ?, ?, ?, ?)");
+  insert.bind(1, id).bind_blob(2, bytes).bind(3, result.state_hash());
+  bind_finite(insert, 4, result.repose_slope());
+  insert.bind(5, static_cast<std::int64_t>(result.grains_initial()));
+  insert.bind(6, static_cast<std::int64_t>(result.grains_removed()));
+  insert.bind(7, result.wall_s()).bind(8, result.summary_json());
+  insert.run();
+
+  auto fit = db_.prepare(
+      "INSERT OR REPLACE INTO fits (job_id, fit, parameter, value, std_error, points_used, chi2_per_dof, r_squared) "
+      "VALUES (?, ?, ?, ?, ?, ?, ?, ?)");
+  for (const auto& f : result.fits()) {
+    for (const auto& p : f.parameters()) {
+      fit.bind(1, id).bind(2, f.name()).bind(3, p.name());
+      bind_finite(fit, 4, p.value());
+      bind_finite(fit, 5, p.std_error());
+      fit.bind(6, static_cast<std::int64_t>(f.points_used()));
+      bind_finite(fit, 7, f.chi2_per_dof());
+      bind_finite(fit, 8, f.r_squared());
+      fit.run();
+    }
+  }
+  if (auto m = output.files.find("measurements.csv"); m != output.files.end()) {
+    insert_measurements(db_, id, m->second);
+  }
+  auto file = db_.prepare("INSERT INTO result_files (job_id, name, content) VALUES (?, ?, ?)");
+  for (const auto& [name, content] : output.files) {
+    file.bind(1, id).bind(2, name).bind_blob(3, content);
+    file.run();
+  }
+  set_state_locked(id, protocol::kRunning, protocol::kSucceeded,
+                   "state_hash " + result.state_hash() + ", " + std::to_string(result.fits_size()) + " fits");
+  transaction.commit();
+}
+
+void Store::finish_failed(std::int64_t id, const std::string& message) {
+  std::lock_guard lock(mutex_);
+  Transaction transaction(db_);
+  set_state_locked(id, protocol::kRunning, protocol::kFailed, message);
+  transaction.commit();
+}
+
+void Store::finish_cancelled(std::int64_t id) {
+  std::lock_guard lock(mutex_);
+  Transaction transaction(db_);
+  set_state_locked(id, protocol::kRunning, protocol::kCancelled, "stopped while running");
+  transaction.commit();
+}
+
+void Store::requeue(std::int64_t id, const std::string& reason) {
+  std::lock_guard lock(mutex_);
+  Transaction transaction(db_);
+  set_state_locked(id, protocol::kRunning, protocol::kQueued, reason);
+  transaction.commit();
+}
+
+std::vector<std::int64_t> Store::recover_after_crash() {
+  std::lock_guard lock(mutex_);
+  Transaction transaction(db_);
+  std::vector<std::int64_t> ids;
+  {
+    auto select = db_.prepare("SELECT id FROM jobs WHERE state = 'running' ORDER BY id");
+    while (select.step()) ids.push_back(select.column_int(0));
+  }
+  for (auto id : ids) {
+    set_state_locked(id, protocol::kRunning, protocol::kQueued, "the daemon stopped while it ran; resumes");
+  }
+  transaction.commit();
+  return ids;
+}
+
+CancelOutcome Store::cancel(std::int64_t id) {
+  std::lock_guard lock(mutex_);
+  Transaction transaction(db_);
+  auto select = db_.prepare("SELECT state FROM jobs WHERE id = ?");
+  select.bind(1, id);
+  if (!select.step()) throw StoreError("no job " + std::to_string(id));
+  const std::string state = select.column_text(0);
+  if (state == protocol::kRunning) return CancelOutcome::running;
+  if (state != protocol::kQueued) return CancelOutcome::already_finished;
+  set_state_locked(id, protocol::kQueued, protocol::kCancelled, "before it started");
+  transaction.commit();
+  return CancelOutcome::cancelled;
+}
+
+std::map<std::string, std::string> Store::files(std::int64_t id) {
+  std::lock_guard lock(mutex_);
+  auto select = db_.prepare("SELECT name, content FROM result_files WHERE job_id = ? ORDER BY name");
+  select.bind(1, id);
+  std::map<std::string, std::string> files;
+  while (select.step()) files.emplace(select.column_text(0), select.column_blob(1));
+  return files;
+}
+
+std::vector<FitRow> Store::fit_rows(const std::string& preset) {
+  std::lock_guard lock(mutex_);
+  auto jobs = db_.prepare(
+      "SELECT j.id, j.spec, r.repose_slope FROM jobs j JOIN results r ON r.job_id = j.id "
+      "WHERE j.state = 'succeeded' AND (?1 = '' OR j.preset = ?1) ORDER BY j.id");
+  jobs.bind(1, preset);
+  std::vector<FitRow> rows;
+  std::map<std::int64_t, std::size_t> index;
+  while (jobs.step()) {
+    FitRow& row = rows.emplace_back();
+    row.job_id = jobs.column_int(0);
+    row.spec.ParseFromString(jobs.column_blob(1));
+    row.repose_slope = jobs.column_is_null(2) ? std::nan("") : jobs.column_double(2);
+    index[row.job_id] = rows.size() - 1;
+  }
+  auto fits = db_.prepare(
+      "SELECT f.job_id, f.fit, f.parameter, f.value FROM fits f JOIN jobs j ON j.id = f.job_id "
+      "WHERE j.state = 'succeeded' AND (?1 = '' OR j.preset = ?1) AND f.value IS NOT NULL");
+  fits.bind(1, preset);
+  while (fits.step()) {
+    auto it = index.find(fits.column_int(0));
+    if (it == index.end()) continue;
+    rows[it->second].values[fits.column_text(1) + "." + fits.column_text(2)] = fits.column_double(3);
+  }
+  return rows;
+}
+
+std::string Store::integrity_check() {
+  std::lock_guard lock(mutex_);
+  auto check = db_.prepare("PRAGMA integrity_check");
+  std::string report;
+  while (check.step()) report += (report.empty() ? "" : "\n") + check.column_text(0);
+  return report;
+}
+
+}  // namespace pileflow::server

@@ -1,0 +1,124 @@
+#include "server/table.h"
+
+#include <cmath>
+#include <cstdio>
+#include <map>
+
+#include <google/protobuf/descriptor.h>
+
+#include "server/request_error.h"
+
+namespace pileflow::server {
+namespace {
+
+using google::protobuf::FieldDescriptor;
+
+std::string number_text(double value) {
+  char buffer[64];
+  std::snprintf(buffer, sizeof buffer, "%.9g", value);
+  return buffer;
+}
+
+struct Accumulator {
+  std::vector<double> samples;
+  nlohmann::json summary() const {
+    const double n = static_cast<double>(samples.size());
+    double sum = 0;
+    for (double x : samples) sum += x;
+    const double mean = sum / n;
+    double squares = 0;
+    for (double x : samples) squares += (x - mean) * (x - mean);
+    nlohmann::json out = {{"mean", mean}, {"n", samples.size()}};
+    out["sd"] = samples.size() > 1 ? nlohmann::json(std::sqrt(squares / (n - 1))) : nlohmann::json(nullptr);
+    return out;
+  }
+};
+
+}  // namespace
+
+std::string spec_field_text(const proto::JobSpec& spec, const std::string& name) {
+  const auto* descriptor = spec.GetDescriptor();
+  const FieldDescriptor* field = descriptor->FindFieldByName(name);
+  if (field == nullptr) {
+    std::string allowed;
+    for (int i = 0; i < descriptor->field_count(); ++i) allowed += (i ? ", " : "") + descriptor->field(i)->name();
+    throw RequestError(proto::BAD_REQUEST, "table --by " + name + ": not a spec field; allowed: " + allowed);
+  }
+  const auto* reflection = spec.GetReflection();
+  if (field->is_repeated()) {
+    std::string text;
+    for (int i = 0; i < reflection->FieldSize(spec, field); ++i) {
+      text += (i ? "," : "") + number_text(reflection->GetRepeatedDouble(spec, field, i));
+    }
+    return text;
+  }
+  switch (field->cpp_type()) {
+    case FieldDescriptor::CPPTYPE_DOUBLE:
+      return number_text(reflection->GetDouble(spec, field));
+    case FieldDescriptor::CPPTYPE_FLOAT:
+      return number_text(reflection->GetFloat(spec, field));
+    case FieldDescriptor::CPPTYPE_UINT32:
+      return std::to_string(reflection->GetUInt32(spec, field));
+    case FieldDescriptor::CPPTYPE_UINT64:
+      return std::to_string(reflection->GetUInt64(spec, field));
+    case FieldDescriptor::CPPTYPE_INT32:
+      return std::to_string(reflection->GetInt32(spec, field));
+    case FieldDescriptor::CPPTYPE_INT64:
+      return std::to_string(reflection->GetInt64(spec, field));
+    case FieldDescriptor::CPPTYPE_BOOL:
+      return reflection->GetBool(spec, field) ? "true" : "false";
+    case FieldDescriptor::CPPTYPE_STRING:
+      return reflection->GetString(spec, field);
+    case FieldDescriptor::CPPTYPE_ENUM:
+      return reflection->GetEnum(spec, field)->name();
+    case FieldDescriptor::CPPTYPE_MESSAGE:
+      break;
+  }
+  throw RequestError(proto::BAD_REQUEST, "table --by " + name + ": a field of a kind that cannot group rows");
+}
+
+nlohmann::json fit_table(const std::vector<FitRow>& rows, const std::vector<std::string>& by) {
+  struct Group {
+    std::vector<std::string> key;
+    std::vector<std::int64_t> jobs;
+    std::map<std::string, Accumulator> values;
+  };
+  // Groups sort by the numeric value of their key where it is a number.
+  auto less = [](const std::vector<std::string>& a, const std::vector<std::string>& b) {
+    for (std::size_t i = 0; i < a.size(); ++i) {
+      if (a[i] == b[i]) continue;
+      char* end_a = nullptr;
+      char* end_b = nullptr;
+      const double x = std::strtod(a[i].c_str(), &end_a);
+      const double y = std::strtod(b[i].c_str(), &end_b);
+      if (*end_a == '\0' && *end_b == '\0' && !a[i].empty() && !b[i].empty()) return x < y;
+      return a[i] < b[i];
+    }
+    return false;
+  };
+  std::map<std::vector<std::string>, Group, decltype(less)> groups(less);
+  for (const auto& name : by) spec_field_text(proto::JobSpec(), name);  // refuse unknown fields even with no rows
+  for (const auto& row : rows) {
+    std::vector<std::string> key;
+    for (const auto& name : by) key.push_back(spec_field_text(row.spec, name));
+    Group& group = groups[key];
+    group.key = key;
+    group.jobs.push_back(row.job_id);
+    for (const auto& [name, value] : row.values) {
+      if (std::isfinite(value)) group.values[name].samples.push_back(value);
+    }
+    if (std::isfinite(row.repose_slope)) group.values["repose_slope"].samples.push_back(row.repose_slope);
+  }
+  nlohmann::json out = {{"by", by}, {"rows", nlohmann::json::array()}};
+  for (const auto& [key, group] : groups) {
+    nlohmann::json row = {{"count", group.jobs.size()}, {"jobs", group.jobs}};
+    row["key"] = nlohmann::json::object();
+    for (std::size_t i = 0; i < by.size(); ++i) row["key"][by[i]] = key[i];
+    row["values"] = nlohmann::json::object();
+    for (const auto& [name, accumulator] : group.values) row["values"][name] = accumulator.summary();
+    out["rows"].push_back(std::move(row));
+  }
+  return out;
+}
+
+}  // namespace pileflow::server
