@@ -32,7 +32,7 @@ std::vector<MeasurementRow> measure_transport(const ProfileSeries& series, const
       const TransportAt at = transport_at(series.grid, series.h_mm[a], series.h_mm[b],
                                           series.t_s[b] - series.t_s[a], r, slope_half_window_mm);
       MeasurementRow row;
-      row.t_s = t;
+      row.t_s = series.t_s[a];  // the frame's own time (t_n to within half a frame)
       row.r_mm = r;
       row.h_mm = at.h_mm;
       row.slope = at.slope.slope;

@@ -33,8 +33,8 @@ struct MeasurementRow {
 std::vector<double> measurement_times(double t_first_s, double t_last_s, double window_s);
 
 // SPEC §7.2–§7.4 at every (t_n, r): the frame nearest t_n and the one nearest
-// t_n + flux_window give q; h and the slope come from their mean. Rows are ordered by t
-// then r. A t_n whose frames are missing from the series is skipped.
+// t_n + flux_window give q; h and the slope come from their mean; a row's t_s is the first
+// frame's time. Rows are ordered by t then r. A t_n whose frames are missing from the series is skipped.
 std::vector<MeasurementRow> measure_transport(const ProfileSeries& series, const std::vector<double>& times_s,
                                               const std::vector<double>& radii_mm,
                                               double slope_half_window_mm, double flux_window_s);

@@ -160,10 +160,22 @@ PatternMatch match_surface(const ProfileSeries& series, std::size_t frame, doubl
       const bool bracketed = best > 0 && best + 1 < f.size();
       if (bracketed) {
         const double left = f[best - 1], right = f[best + 1];
-        const double curvature = left - 2.0 * peak + right;
-        if (curvature < 0.0) {
-          offset = 0.5 * (left - right) / curvature;
-          peak -= 0.25 * (left - right) * offset;
+        if (left > 0.0 && right > 0.0) {
+          // Gaussian through the three points (a parabola in log f): exact for the
+          // Gaussian-like peak of a rough profile's correlation, where a parabola in f
+          // pulls the estimate toward whole pixels.
+          const double ll = std::log(left), lp = std::log(peak), lr = std::log(right);
+          const double curvature = ll - 2.0 * lp + lr;
+          if (curvature < 0.0) {
+            offset = 0.5 * (ll - lr) / curvature;
+            peak = std::exp(lp - 0.25 * (ll - lr) * offset);
+          }
+        } else {
+          const double curvature = left - 2.0 * peak + right;
+          if (curvature < 0.0) {
+            offset = 0.5 * (left - right) / curvature;
+            peak -= 0.25 * (left - right) * offset;
+          }
         }
       }
       match.shift_mm = (static_cast<double>(best) - static_cast<double>(max_shift) + offset) * grid.pitch_mm;

@@ -56,8 +56,9 @@ struct PatternMatch {
 
 // SPEC §7.7 at r for the frame `frame` of the series: for each Dt_i, the shift dr
 // maximising f_cc(dr) = Σ h'(r,t) h'(r+dr,t+Dt) / Σ h'(r,t)² over the window (each window
-// detrended on its own; NaN points left out), located to a fraction of a pixel by the
-// parabola through the best integer shift and its neighbours; the velocity is the mean of
+// detrended on its own; NaN points left out), located to a fraction of a pixel by a
+// Gaussian (parabola in log f_cc; a plain parabola where a neighbour is <= 0) through the
+// best integer shift and its neighbours; the velocity is the mean of
 // dr_i / Dt_i weighted by f_cc². The later frame is the one nearest t + Dt_i, and its
 // actual time difference is used.
 PatternMatch match_surface(const ProfileSeries& series, std::size_t frame, double r_mm,

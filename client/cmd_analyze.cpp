@@ -1,0 +1,150 @@
+// pileflow analyze FILE: the analysis of a laboratory profile file (SPEC §9), in process.
+#include <cmath>
+#include <cstdio>
+#include <filesystem>
+#include <fstream>
+#include <iostream>
+
+#include "client/command.h"
+#include "core/analysis/analysis.h"
+#include "core/analysis/number_text.h"
+
+namespace pileflow::client {
+namespace {
+
+namespace fs = std::filesystem;
+using namespace pileflow::analysis;
+
+struct AnalyzeOptions {
+  std::string file;
+  bool json = false;
+  std::string out_dir;
+  std::vector<double> radii_mm{5.0, 15.0, 25.0, 35.0};
+  std::string detrend = "quadratic";
+  double flux_window_s = 0.1;
+  double slope_half_window_mm = 5.0;
+};
+
+nlohmann::json number(double v) { return std::isfinite(v) ? nlohmann::json(v) : nlohmann::json(nullptr); }
+
+std::string pattern_csv(const LabAnalysis& lab) {
+  std::string out = "t_s,r_mm,window,half_window_mm,dt_s,shift_mm,f_cc,kept\n";
+  for (const auto& m : lab.pattern_matches) {
+    if (m.intervals.empty()) {
+      out += number_text(m.t_s) + "," + number_text(m.r_mm) + "," + to_string(m.window) + "," +
+             number_text(m.half_window_mm) + ",NaN,NaN,NaN,0\n";
+    }
+    for (const auto& i : m.intervals) {
+      out += number_text(m.t_s) + "," + number_text(m.r_mm) + "," + to_string(m.window) + "," +
+             number_text(m.half_window_mm) + "," + number_text(i.dt_s) + "," + number_text(i.shift_mm) + "," +
+             number_text(i.correlation) + "," + (i.kept ? "1" : "0") + "\n";
+    }
+  }
+  return out;
+}
+
+nlohmann::json summary_json(const LabAnalysis& lab) {
+  const auto& fits = lab.result.fits;
+  nlohmann::json j;
+  j["c"] = number(fits.ndt_bulk_mu_fixed.parameters[0].value);
+  j["c_err"] = number(fits.ndt_bulk_mu_fixed.parameters[0].std_error);
+  j["c0"] = number(fits.ndt_surface.parameters[0].value);
+  j["c0_err"] = number(fits.ndt_surface.parameters[0].std_error);
+  j["mu"] = lab.mu;
+  j["points_used"] = fits.ndt_bulk_mu_fixed.used.size();
+  j["points_used_c0"] = fits.ndt_surface.used.size();
+  j["v_vib_mm_s"] = lab.v_vib_mm_s;
+  j["analysis"] = fits_json(lab.result);
+  nlohmann::json windows = nlohmann::json::array();
+  for (const auto& m : lab.pattern_matches) {
+    windows.push_back({{"t_s", m.t_s}, {"r_mm", m.r_mm}, {"window", to_string(m.window)},
+                       {"half_window_mm", m.half_window_mm}, {"matches_kept", m.kept},
+                       {"v_t0_mm_s", number(m.velocity_mm_s)}});
+  }
+  j["surface_velocity"] = windows;
+  return j;
+}
+
+std::string cell(double v, int width, int precision) {
+  char buffer[64];
+  if (!std::isfinite(v)) std::snprintf(buffer, sizeof buffer, "%*s", width, "-");
+  else std::snprintf(buffer, sizeof buffer, "%*.*f", width, precision, v);
+  return buffer;
+}
+
+void print_table(const LabAnalysis& lab, std::ostream& out) {
+  out << "     t_s   r_mm    h_mm   slope  q_mm2_s  v_bar_mm_s  v_t0_mm_s  window\n";
+  for (std::size_t i = 0; i < lab.result.measurements.size(); ++i) {
+    const auto& r = lab.result.measurements[i];
+    out << cell(r.t_s, 8, 3) << cell(r.r_mm, 7, 1) << cell(r.h_mm, 8, 3) << cell(r.slope, 8, 4)
+        << cell(r.q_mm2_s, 9, 4) << cell(r.v_bar_mm_s, 12, 4) << cell(r.v_t0_mm_s, 11, 4) << "  "
+        << to_string(lab.pattern_matches[i].window) << "\n";
+  }
+  const auto line = [&](const FitResult& f, const char* label) {
+    const auto& p = f.parameters[0];
+    out << label << " " << p.name << " = " << number_text(p.value) << " ± " << number_text(p.std_error)
+        << "  (" << f.used.size() << " points used, " << f.refused.size() << " refused";
+    if (std::isfinite(f.slope_min)) out << ", slopes " << cell(f.slope_min, 0, 3) << ".." << cell(f.slope_max, 0, 3);
+    out << ", R² " << cell(f.r_squared, 0, 3) << ")" << (f.ok ? "" : "  NOT FITTED: ") << (f.ok ? "" : f.note) << "\n";
+  };
+  out << "\nmu fixed to the repose slope " << lab.mu << ", v_vib = " << cell(lab.v_vib_mm_s, 0, 2) << " mm/s\n";
+  line(lab.result.fits.ndt_bulk_mu_fixed, "bulk   ");
+  line(lab.result.fits.ndt_surface, "surface");
+  const auto& free = lab.result.fits.ndt_bulk;
+  out << "beside: c, mu free: c = " << number_text(free.parameters[0].value) << " ± "
+      << number_text(free.parameters[0].std_error) << ", mu = " << number_text(free.parameters[1].value) << " ± "
+      << number_text(free.parameters[1].std_error) << ", correlation " << cell(free.correlation, 0, 3)
+      << (free.ok ? "" : "  (" + free.note + ")") << "\n";
+}
+
+int run_analyze(const AnalyzeOptions& options) {
+  std::ifstream in(options.file);
+  if (!in) throw std::runtime_error("cannot open '" + options.file + "'");
+  const LabProfiles profiles = read_lab_profiles(in, options.file);
+  LabOptions lab_options;
+  lab_options.radii_mm = options.radii_mm;
+  lab_options.flux_window_s = options.flux_window_s;
+  lab_options.slope_half_window_mm = options.slope_half_window_mm;
+  lab_options.pattern.detrend = options.detrend == "linear" ? Detrend::linear : Detrend::quadratic;
+  const LabAnalysis lab = analyze_laboratory(profiles, lab_options);
+
+  if (!options.out_dir.empty()) {
+    fs::create_directories(options.out_dir);
+    const auto write = [&](const std::string& name, const std::string& text) {
+      std::ofstream file(fs::path(options.out_dir) / name);
+      file << text;
+      if (!file) throw std::runtime_error("cannot write " + (fs::path(options.out_dir) / name).string());
+    };
+    write("measurements.csv", measurements_csv(lab.result.measurements));
+    write("surface_velocity.csv", pattern_csv(lab));
+    write("fits.json", summary_json(lab).dump(2) + "\n");
+  }
+  if (options.json) std::cout << summary_json(lab).dump(2) << "\n";
+  else print_table(lab, std::cout);
+  return lab.result.fits.ndt_bulk_mu_fixed.ok ? 0 : 1;
+}
+
+const RegisterCommand analyze_command([](CLI::App& app, int& exit_code) {
+  auto options = std::make_shared<AnalyzeOptions>();
+  CLI::App* command = app.add_subcommand("analyze", "Analyse a laboratory profile file (SPEC §7.2-§7.4, §7.7, §8)");
+  command->add_option("FILE", options->file, "profile file in the '# pileflow-profiles v1' format")->required();
+  command->add_flag("--json", options->json, "print the result as JSON");
+  command->add_option("--out", options->out_dir, "also write measurements.csv, surface_velocity.csv, fits.json here");
+  command->add_option("--r", options->radii_mm, "analysis radii in mm, comma-separated")->delimiter(',');
+  command->add_option("--detrend", options->detrend, "pattern-matching detrend: quadratic or linear (the study's)")
+      ->check(CLI::IsMember({"quadratic", "linear"}));
+  command->add_option("--flux-window", options->flux_window_s, "flux window dt_s in s")->check(CLI::PositiveNumber);
+  command->add_option("--slope-half-window", options->slope_half_window_mm, "slope fit half window in mm")
+      ->check(CLI::PositiveNumber);
+  command->callback([options, &exit_code] {
+    try {
+      exit_code = run_analyze(*options);
+    } catch (const std::exception& e) {
+      std::cerr << "pileflow analyze: " << e.what() << "\n";
+      exit_code = 1;
+    }
+  });
+});
+
+}  // namespace
+}  // namespace pileflow::client
