@@ -14,8 +14,10 @@
 #include <optional>
 #include <vector>
 
+#include "core/ndt/face_flux.h"
 #include "core/ndt/mesh.h"
 #include "core/ndt/transport_law.h"
+#include "core/ndt/tridiagonal.h"
 
 namespace pileflow::ndt {
 
@@ -40,16 +42,33 @@ class ImplicitStep {
   ImplicitStep(const Mesh& mesh, const TransportLaw& law, NewtonSettings settings = {});
 
   // Advances h by dt_s. Returns nullopt, leaving h unchanged, when Newton did not converge
-  // (the caller shortens the step).
-  std::optional<StepOutcome> advance(std::vector<double>& h, double dt_s) const;
-
-  // dh/dt = -div q on each cell for the heights h (mm/s): the spatial operator alone.
-  std::vector<double> rate_of_change(const std::vector<double>& h) const;
+  // (the caller shortens the step). Not const: it reuses its work arrays.
+  std::optional<StepOutcome> advance(std::vector<double>& h, double dt_s);
 
  private:
+  // The residual h - h_old + dt div q(h) of one Newton iterate.
+  struct Residual {
+    std::vector<double> value;
+    double max_abs = 0.0;
+    double sum_squares = 0.0;
+    double flux_scale = 0.0;  // largest dt |w q| / measure, for the tolerance
+  };
+  struct Iterate {
+    std::vector<double> h;
+    std::vector<FaceFlux> q;  // entry f is face f (0: centre, zero flux; n: disk edge)
+    Residual r;
+  };
+
+  void evaluate(Iterate& it, const std::vector<double>& h_old, double dt) const;
+  void fill_jacobian(const std::vector<FaceFlux>& q, double dt);
+
   Mesh mesh_;
   TransportLaw law_;
   NewtonSettings settings_;
+  // Work arrays, sized once.
+  Iterate current_, candidate_;
+  std::vector<double> h_old_, newton_step_, elimination_;
+  Tridiagonal jacobian_;
 };
 
 }  // namespace pileflow::ndt

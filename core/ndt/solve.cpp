@@ -1,5 +1,6 @@
 #include "core/ndt/solve.h"
 
+#include <algorithm>
 #include <cmath>
 #include <sstream>
 #include <stdexcept>
@@ -26,7 +27,7 @@ void check(const Problem& p) {
 
 // Advances h by one frame interval in `substeps` equal steps, halving a step whose Newton
 // iteration fails.
-double advance_frame(const ImplicitStep& stepper, std::vector<double>& h, double interval,
+double advance_frame(ImplicitStep& stepper, std::vector<double>& h, double interval,
                      std::size_t substeps, double t_frame, SolveStats& stats) {
   double outflow = 0.0;
   const double dt = interval / static_cast<double>(substeps);
@@ -65,7 +66,7 @@ double advance_frame(const ImplicitStep& stepper, std::vector<double>& h, double
 Solution solve(const Problem& problem, const ProgressCallback& progress) {
   check(problem);
   const Mesh mesh(problem.geometry, problem.disk_radius_mm, problem.cells);
-  const ImplicitStep stepper(mesh, problem.law, problem.newton);
+  ImplicitStep stepper(mesh, problem.law, problem.newton);
   std::vector<double> h = initial_heights(mesh, problem.initial);
 
   const double interval = 1.0 / problem.sample_rate_hz;

@@ -4,10 +4,11 @@
 
 namespace pileflow::ndt {
 
-std::vector<double> solve_tridiagonal(const Tridiagonal& a, std::vector<double> rhs) {
+void solve_tridiagonal(const Tridiagonal& a, std::vector<double>& rhs, std::vector<double>& scratch) {
   const std::size_t n = a.size();
   assert(rhs.size() == n && n > 0);
-  std::vector<double> upper_eliminated(n, 0.0);
+  scratch.resize(n);
+  std::vector<double>& upper_eliminated = scratch;
   double pivot = a.diagonal[0];
   upper_eliminated[0] = a.upper[0] / pivot;
   rhs[0] /= pivot;
@@ -17,7 +18,6 @@ std::vector<double> solve_tridiagonal(const Tridiagonal& a, std::vector<double> 
     rhs[i] = (rhs[i] - a.lower[i] * rhs[i - 1]) / pivot;
   }
   for (std::size_t i = n - 1; i-- > 0;) rhs[i] -= upper_eliminated[i] * rhs[i + 1];
-  return rhs;
 }
 
 }  // namespace pileflow::ndt

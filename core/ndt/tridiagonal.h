@@ -15,7 +15,7 @@ struct Tridiagonal {
   std::size_t size() const { return diagonal.size(); }
 };
 
-// Returns x with A x = rhs.
-std::vector<double> solve_tridiagonal(const Tridiagonal& a, std::vector<double> rhs);
+// Overwrites rhs with x, A x = rhs; scratch is resized to A's size and reused.
+void solve_tridiagonal(const Tridiagonal& a, std::vector<double>& rhs, std::vector<double>& scratch);
 
 }  // namespace pileflow::ndt

@@ -3,6 +3,7 @@
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <numbers>
 
 #include "core/ndt/solve.h"
 #include "tests/ndt/ndt_test_support.h"
@@ -36,7 +37,7 @@ TEST_P(MassBalance, InitialVolumeIsTheConesVolume) {
   const Solution s = solve(p);
   const double slope = std::get<Cone>(p.initial).slope;
   const double r = p.disk_radius_mm;
-  const double exact = GetParam() == Geometry::planar ? slope * r * r : M_PI * slope * r * r * r / 3.0;
+  const double exact = GetParam() == Geometry::planar ? slope * r * r : std::numbers::pi * slope * r * r * r / 3.0;
   EXPECT_NEAR(s.volume.front(), exact, 1e-13 * exact);
 }
 

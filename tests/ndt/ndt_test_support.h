@@ -1,6 +1,7 @@
 #pragma once
 // Shared set-ups and norms for the continuum-model tests.
 #include <cmath>
+#include <numbers>
 #include <cstddef>
 #include <vector>
 
@@ -17,7 +18,7 @@ inline Problem reference_cone(analysis::Geometry geometry, double slope_over_mu)
   p.geometry = geometry;
   p.law.c = 0.1;
   p.law.mu = 0.45;
-  p.law.v_vib_mm_s = 0.04 * 2.0 * M_PI * 200.0;
+  p.law.v_vib_mm_s = 0.04 * 2.0 * std::numbers::pi * 200.0;
   p.disk_radius_mm = 10.0;
   p.cells = 100;
   p.initial = Cone{slope_over_mu * p.law.mu, p.disk_radius_mm};

@@ -53,7 +53,7 @@ TEST(SteepSlopeStep, OneStepOfASecondFromTwiceMuIsUnconditionallyStable) {
   for (Geometry geometry : {Geometry::planar, Geometry::axisymmetric}) {
     const Problem p = testing::reference_cone(geometry, 2.0);
     const Mesh mesh(geometry, p.disk_radius_mm, p.cells);
-    const ImplicitStep stepper(mesh, p.law);
+    ImplicitStep stepper(mesh, p.law);
     std::vector<double> h = cell_averages(mesh, std::get<Cone>(p.initial));
     const double v0 = mesh.volume(h);
     const double top = h.front();
