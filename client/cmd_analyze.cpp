@@ -65,6 +65,13 @@ nlohmann::json summary_json(const LabAnalysis& lab) {
   return j;
 }
 
+std::string general(double v) {
+  if (!std::isfinite(v)) return "-";
+  char buffer[32];
+  std::snprintf(buffer, sizeof buffer, "%.4g", v);
+  return buffer;
+}
+
 std::string cell(double v, int width, int precision) {
   char buffer[64];
   if (!std::isfinite(v)) std::snprintf(buffer, sizeof buffer, "%*s", width, "-");
@@ -82,7 +89,7 @@ void print_table(const LabAnalysis& lab, std::ostream& out) {
   }
   const auto line = [&](const FitResult& f, const char* label) {
     const auto& p = f.parameters[0];
-    out << label << " " << p.name << " = " << number_text(p.value) << " ± " << number_text(p.std_error)
+    out << label << " " << p.name << " = " << general(p.value) << " ± " << general(p.std_error)
         << "  (" << f.used.size() << " points used, " << f.refused.size() << " refused";
     if (std::isfinite(f.slope_min)) out << ", slopes " << cell(f.slope_min, 0, 3) << ".." << cell(f.slope_max, 0, 3);
     out << ", R² " << cell(f.r_squared, 0, 3) << ")" << (f.ok ? "" : "  NOT FITTED: ") << (f.ok ? "" : f.note) << "\n";
@@ -91,9 +98,9 @@ void print_table(const LabAnalysis& lab, std::ostream& out) {
   line(lab.result.fits.ndt_bulk_mu_fixed, "bulk   ");
   line(lab.result.fits.ndt_surface, "surface");
   const auto& free = lab.result.fits.ndt_bulk;
-  out << "beside: c, mu free: c = " << number_text(free.parameters[0].value) << " ± "
-      << number_text(free.parameters[0].std_error) << ", mu = " << number_text(free.parameters[1].value) << " ± "
-      << number_text(free.parameters[1].std_error) << ", correlation " << cell(free.correlation, 0, 3)
+  out << "beside: c, mu free: c = " << general(free.parameters[0].value) << " ± "
+      << general(free.parameters[0].std_error) << ", mu = " << general(free.parameters[1].value) << " ± "
+      << general(free.parameters[1].std_error) << ", correlation " << cell(free.correlation, 0, 3)
       << (free.ok ? "" : "  (" + free.note + ")") << "\n";
 }
 

@@ -3,6 +3,7 @@
 #include <algorithm>
 #include <cmath>
 #include <limits>
+#include <string>
 
 #include "core/analysis/least_squares.h"
 
@@ -159,6 +160,11 @@ FitResult fit_ndt_free(const std::vector<TransportPoint>& points, const NdtFitOp
   fit.ok = cf.converged && !at_bound && std::isfinite(fit.parameters[1].std_error);
   if (at_bound) fit.note = "mu ran onto the steepest admitted slope: the data do not bound it";
   else if (!cf.converged) fit.note = "the solver did not converge";
+  if (!fit.ok) {  // no number that looks like a result
+    fit.note += " (last iterate c = " + std::to_string(c) + ", mu = " + std::to_string(mu) + ")";
+    for (auto& p : fit.parameters) p.value = p.std_error = nan;
+    fit.correlation = fit.model_at_reference = fit.model_at_reference_err = nan;
+  }
   return fit;
 }
 

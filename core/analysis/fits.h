@@ -28,6 +28,7 @@ double ndt_velocity(double c, double mu, double v_vib_mm_s, double slope);
 // c and mu free ("ndt_bulk"). mu is kept above the steepest admitted slope (the model has
 // its pole at s = mu), so every point with a finite positive slope is admitted and the
 // admitted range [slope_min, slope_max] bounds mu from below; it is reported with it.
+// When the solver fails or mu runs onto that bound, ok is false and the values are NaN.
 FitResult fit_ndt_free(const std::vector<TransportPoint>& points, const NdtFitOptions& options);
 
 // c free with mu fixed (to the repose slope, or to a bulk fit's mu): points with s >= mu
