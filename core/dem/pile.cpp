@@ -45,13 +45,15 @@ struct Region {
   double flank_distance(const Vec3& x) const {
     return (slope * (radius - horizontal(x)) - x.z) / flank_norm;
   }
+  // Grains rest on the floor (z >= a) and their centres lie inside the flank: the fill
+  // fraction is then that of the nominal triangle/cone, whose flanks grains straddle.
   bool contains(const Vec3& x, double a) const {
-    return x.z >= a && flank_distance(x) >= a && horizontal(x) <= radius - a;
+    return x.z >= a && flank_distance(x) >= 0.0 && horizontal(x) <= radius;
   }
   // Moves a grain of radius a back inside.
   void project(Vec3& x, double a) const {
     if (x.z < a) x.z = a;
-    const double gap = a - flank_distance(x);
+    const double gap = -flank_distance(x);
     if (gap > 0.0) {
       // Outward flank normal in (r, z) is (slope, 1) / flank_norm.
       x.z -= gap / flank_norm;

@@ -10,6 +10,7 @@
 
 #include <nlohmann/json.hpp>
 
+#include "core/ndt/problem.h"
 #include "pileflow.pb.h"
 
 namespace pileflow::job {
@@ -53,6 +54,9 @@ struct Hooks {
 struct RunOptions {
   int threads = 1;                     // does not change the result (bit for bit)
   const std::string* resume = nullptr;  // a checkpoint from Hooks::checkpoint
+  // The continuum model's initial profile when the spec says ndt_initial = "job:<id>"
+  // (the stored settled profile of that job, looked up by the caller).
+  const ndt::SampledProfile* initial_profile = nullptr;
 };
 
 struct Output {

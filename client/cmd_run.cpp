@@ -1,0 +1,175 @@
+// `pileflow run`: one job in process, without a daemon (ARCHITECTURE.md), or an explicit
+// scene in core units (`--scene`).
+#include <unistd.h>
+
+#include <cmath>
+#include <cstdio>
+#include <filesystem>
+#include <fstream>
+#include <iostream>
+#include <sstream>
+
+#include <google/protobuf/util/json_util.h>
+
+#include "client/command.h"
+#include "client/progress_bar.h"
+#include "core/dem/blowup.h"
+#include "core/dem/scene.h"
+#include "core/job/run.h"
+#include "core/job/spec.h"
+#include "server/checkpoint_file.h"
+
+namespace pileflow::client {
+namespace {
+
+namespace fs = std::filesystem;
+
+struct RunArgs {
+  std::string preset;
+  std::string spec_file;
+  std::vector<std::string> assignments;
+  std::string scene;
+  std::string out_dir;
+  std::string checkpoint_file;
+  std::string resume_file;
+  double checkpoint_every_s = 0.0;
+  int threads = 1;
+  bool json = false;
+};
+
+std::string read_file(const std::string& path) {
+  std::ifstream in(path, std::ios::binary);
+  if (!in) throw std::runtime_error("cannot read " + path);
+  std::ostringstream s;
+  s << in.rdbuf();
+  return s.str();
+}
+
+void write_outputs(const std::string& dir, const std::map<std::string, std::string>& files) {
+  if (dir.empty()) return;
+  fs::create_directories(dir);
+  for (const auto& [name, content] : files) server::write_file_atomically(fs::path(dir) / name, content);
+}
+
+proto::JobSpec build_spec(const RunArgs& args) {
+  proto::JobSpec spec;
+  if (!args.spec_file.empty()) {
+    const auto status = google::protobuf::util::JsonStringToMessage(read_file(args.spec_file), &spec);
+    if (!status.ok()) throw std::runtime_error(args.spec_file + ": " + std::string(status.message()));
+  } else {
+    spec = job::preset(args.preset.empty() ? "small-2d" : args.preset);
+  }
+  for (const auto& a : args.assignments) job::apply_assignment(spec, a);
+  return spec;
+}
+
+void print_human(const nlohmann::json& s) {
+  std::printf("model %s, %dD: %s grains, %s removed, repose slope %s\n", s.value("model", "").c_str(),
+              s.value("dimension", 0), s["grains_initial"].dump().c_str(), s["grains_removed"].dump().c_str(),
+              s["repose_slope"].dump().c_str());
+  std::printf("%s steps, %.3f s simulated in %.2f s wall (%.3g grain-steps/s), state %s\n",
+              s["steps"].dump().c_str(), s.value("simulated_s", 0.0), s.value("wall_s", 0.0),
+              s.value("grain_steps_per_s", 0.0), s.value("state_hash", "").c_str());
+  std::printf("%-10s %14s %14s\n", "parameter", "value", "std error");
+  for (const char* name : {"c", "mu", "c0", "a"}) {
+    const auto& f = s["fits"];
+    auto show = [&](const std::string& key) {
+      return f.contains(key) && f[key].is_number() ? f[key].get<double>() : std::nan("");
+    };
+    std::printf("%-10s %14.5g %14.5g\n", name, show(name), show(std::string(name) + "_err"));
+  }
+}
+
+int run_scene_command(const RunArgs& args) {
+  const auto scene = nlohmann::json::parse(read_file(args.scene));
+  const auto start = std::chrono::steady_clock::now();
+  const dem::SceneOutput out = dem::run_scene(scene, args.threads);
+  const double wall = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+  std::map<std::string, std::string> files{{"trajectory.csv", out.trajectory_csv}, {"energy.csv", out.energy_csv}};
+  write_outputs(args.out_dir, files);
+  nlohmann::json s;
+  s["grains_initial"] = out.grains;
+  s["grains_removed"] = 0;
+  s["repose_slope"] = nullptr;
+  s["steps"] = out.steps;
+  s["simulated_s"] = out.simulated;  // core time units for scenes
+  s["wall_s"] = wall;
+  s["grain_steps_per_s"] = wall > 0 ? static_cast<double>(out.steps * out.grains) / wall : 0.0;
+  s["state_hash"] = out.state_hash;
+  s["files"] = args.out_dir.empty() ? nlohmann::json::array() : nlohmann::json{"trajectory.csv", "energy.csv"};
+  if (args.json) {
+    std::cout << s.dump() << "\n";
+  } else {
+    std::printf("%s grains, %s steps, state %s\n", s["grains_initial"].dump().c_str(), s["steps"].dump().c_str(),
+                out.state_hash.c_str());
+  }
+  return 0;
+}
+
+int run_job_command(const RunArgs& args) {
+  const proto::JobSpec spec = build_spec(args);
+  job::validate(spec);
+  job::Hooks hooks;
+  const bool show_progress = !args.json && isatty(STDERR_FILENO);
+  ProgressBar bar;
+  if (show_progress) {
+    hooks.progress = [&](const job::Progress& p) { bar.update(p.fraction, p.stage, p.sim_time_s); };
+  }
+  if (!args.checkpoint_file.empty()) {
+    hooks.checkpoint = [&](std::string&& bytes) { server::write_file_atomically(args.checkpoint_file, bytes); };
+    if (args.checkpoint_every_s > 0) hooks.checkpoint_every = std::chrono::duration<double>(args.checkpoint_every_s);
+  }
+  std::string resume;
+  job::RunOptions options;
+  options.threads = args.threads;
+  if (!args.resume_file.empty()) {
+    resume = read_file(args.resume_file);
+    options.resume = &resume;
+  }
+  job::Output out = job::run(spec, hooks, options);
+  if (show_progress) bar.finish();
+  write_outputs(args.out_dir, out.files);
+  if (!args.out_dir.empty()) {
+    server::write_file_atomically(fs::path(args.out_dir) / "summary.json", out.summary.dump(2) + "\n");
+  }
+  if (args.json) {
+    std::cout << out.summary.dump() << "\n";
+  } else {
+    print_human(out.summary);
+    if (!args.out_dir.empty()) std::printf("outputs in %s\n", args.out_dir.c_str());
+  }
+  return 0;
+}
+
+const RegisterCommand kRun([](CLI::App& app, int& exit_code) {
+  auto args = std::make_shared<RunArgs>();
+  CLI::App* cmd = app.add_subcommand("run", "run one job (or a scene) in this process, without a daemon");
+  cmd->add_option("--preset", args->preset, "preset: small-2d, small-3d, paper-2d, paper-3d");
+  cmd->add_option("--spec", args->spec_file, "a JobSpec as JSON (instead of a preset)");
+  cmd->add_option("--set", args->assignments, "override a JobSpec field: key=value (laboratory units)");
+  cmd->add_option("--scene", args->scene, "run an explicit scene file (core units) instead of a job");
+  cmd->add_option("--out", args->out_dir, "write the output files into this directory");
+  cmd->add_option("--threads", args->threads, "worker threads (the result does not depend on it)")
+      ->check(CLI::Range(1, 256));
+  cmd->add_option("--checkpoint", args->checkpoint_file, "write checkpoints to this file");
+  cmd->add_option("--checkpoint-every", args->checkpoint_every_s, "wall seconds between checkpoints");
+  cmd->add_option("--resume", args->resume_file, "resume from a checkpoint file");
+  cmd->add_flag("--json", args->json, "print one JSON object");
+  cmd->callback([args, &exit_code] {
+    try {
+      exit_code = args->scene.empty() ? run_job_command(*args) : run_scene_command(*args);
+    } catch (const job::SpecError& e) {
+      std::cerr << "pileflow run: " << e.what() << "\n";
+      exit_code = 2;
+    } catch (const dem::BlowUp& e) {
+      std::cerr << "pileflow run: " << e.what() << "\n";
+      exit_code = 3;
+    } catch (const std::exception& e) {
+      std::cerr << "pileflow run: " << e.what() << "\n";
+      exit_code = 1;
+    }
+  });
+});
+
+}  // namespace
+}  // namespace pileflow::client

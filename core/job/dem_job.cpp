@@ -1,0 +1,457 @@
+#include "core/job/dem_job.h"
+
+#include <algorithm>
+#include <chrono>
+#include <cmath>
+#include <numbers>
+#include <optional>
+#include <unordered_set>
+
+#include "core/analysis/slope.h"
+#include "core/analysis/surface_profile.h"
+#include "core/dem/checkpoint.h"
+#include "core/dem/pile.h"
+#include "core/job/spec.h"
+#include "core/units/units.h"
+
+namespace pileflow::job {
+namespace {
+
+using Clock = std::chrono::steady_clock;
+using dem::ByteReader;
+using dem::ByteWriter;
+using dem::Vec3;
+using dem::World;
+
+constexpr std::uint32_t kCheckpointMagic = 0x314a4650;  // "PFJ1"
+
+enum class Phase : std::uint8_t { settling, vibrating };
+
+enum class ActionKind : std::uint8_t { ramp_done, sample, window_start, window_end };
+
+struct Action {
+  double t_s;  // laboratory time after the ramp
+  ActionKind kind;
+  std::size_t index;
+};
+
+// Everything a run needs to continue exactly where it stopped.
+struct JobState {
+  Phase phase = Phase::settling;
+  double below_since = -1.0;  // core time the kinetic energy first stayed below threshold
+  double settle_start = 0.0;  // core time settling began
+  std::size_t next_action = 0;
+  std::uint64_t grain_steps = 0;
+  std::uint64_t removed_reported = 0;
+  DemRecord record;
+  std::optional<World> world;
+};
+
+units::LabScale scale_of(const proto::JobSpec& spec) {
+  return {spec.grain_diameter_mm(), spec.grain_mass_g(), spec.gravity_mm_s2()};
+}
+
+analysis::Geometry geometry_of(const proto::JobSpec& spec) {
+  return spec.dimension() == 2 ? analysis::Geometry::planar : analysis::Geometry::axisymmetric;
+}
+
+std::size_t profile_bins(const proto::JobSpec& spec) {
+  return static_cast<std::size_t>(std::ceil(spec.disk_radius_mm() / spec.grain_diameter_mm()));
+}
+
+analysis::ProfileGrid profile_grid(const proto::JobSpec& spec) {
+  analysis::ProfileGrid grid;
+  grid.geometry = geometry_of(spec);
+  grid.pitch_mm = spec.grain_diameter_mm();
+  grid.r0_mm = 0.5 * grid.pitch_mm;  // bin centres (i + 0.5) d, SPEC §7.1
+  grid.size = profile_bins(spec);
+  return grid;
+}
+
+double lab_time(const World& world, const units::LabScale& scale) {
+  return scale.time_to_lab(world.time() - world.config().floor.phase_origin);
+}
+
+// Free grains in laboratory units; `keep` selects a subset.
+template <class Keep>
+analysis::GrainFrame frame_of(const World& world, const units::LabScale& scale, Keep keep) {
+  analysis::GrainFrame frame;
+  frame.t_s = lab_time(world, scale);
+  const dem::Grains& g = world.grains();
+  for (std::size_t i = 0; i < g.size(); ++i) {
+    if (g.kind[i] != dem::GrainKind::free || !keep(i)) continue;
+    frame.id.push_back(g.id[i]);
+    frame.x.push_back(scale.length_to_lab(g.position[i].x));
+    frame.y.push_back(scale.length_to_lab(g.position[i].y));
+    frame.z.push_back(scale.length_to_lab(g.position[i].z));
+    frame.d.push_back(scale.length_to_lab(g.diameter[i]));
+  }
+  return frame;
+}
+
+std::vector<double> profile_now(const World& world, const proto::JobSpec& spec, const units::LabScale& scale) {
+  const auto frame = frame_of(world, scale, [](std::size_t) { return true; });
+  return analysis::surface_profile(frame, geometry_of(spec), spec.grain_diameter_mm(), profile_bins(spec),
+                                   spec.grain_diameter_mm())
+      .h_mm;
+}
+
+// The vibration schedule after the ramp, in time order (SPEC §6.3, §7).
+std::vector<Action> schedule(const proto::JobSpec& spec) {
+  std::vector<Action> actions;
+  actions.push_back({0.0, ActionKind::ramp_done, 0});
+  const double duration = spec.duration_s();
+  const auto samples = static_cast<std::size_t>(std::floor(duration * spec.sample_rate_hz() + 1e-9));
+  for (std::size_t k = 0; k <= samples; ++k) {
+    actions.push_back({static_cast<double>(k) / spec.sample_rate_hz(), ActionKind::sample, k});
+  }
+  const double window = velocity_window_s(spec);
+  std::size_t n = 0;
+  for (double t_n = 0.1; t_n + window <= duration + 1e-12; t_n = 0.1 * std::pow(std::sqrt(2.0), ++n)) {
+    actions.push_back({t_n, ActionKind::window_start, n});
+    actions.push_back({t_n + window, ActionKind::window_end, n});
+  }
+  std::stable_sort(actions.begin(), actions.end(), [](const Action& a, const Action& b) {
+    return a.t_s != b.t_s ? a.t_s < b.t_s : static_cast<int>(a.kind) < static_cast<int>(b.kind);
+  });
+  return actions;
+}
+
+void put_frame(ByteWriter& out, const analysis::GrainFrame& f) {
+  out.put(f.t_s);
+  out.put_vector(f.id);
+  out.put_vector(f.x);
+  out.put_vector(f.y);
+  out.put_vector(f.z);
+  out.put_vector(f.d);
+}
+
+analysis::GrainFrame get_frame(ByteReader& in) {
+  analysis::GrainFrame f;
+  f.t_s = in.get<double>();
+  f.id = in.get_vector<std::uint64_t>();
+  f.x = in.get_vector<double>();
+  f.y = in.get_vector<double>();
+  f.z = in.get_vector<double>();
+  f.d = in.get_vector<double>();
+  return f;
+}
+
+std::string encode(const JobState& s, const std::string& hash) {
+  ByteWriter out;
+  out.put(kCheckpointMagic);
+  out.put_string(hash);
+  out.put(s.phase);
+  out.put(s.below_since);
+  out.put(s.settle_start);
+  out.put(s.next_action);
+  out.put(s.grain_steps);
+  out.put(s.removed_reported);
+  const DemRecord& r = s.record;
+  out.put(r.series.grid);
+  out.put_vector(r.series.t_s);
+  out.put<std::uint64_t>(r.series.h_mm.size());
+  for (const auto& h : r.series.h_mm) out.put_vector(h);
+  out.put<std::uint64_t>(r.velocity_windows.size());
+  for (const auto& w : r.velocity_windows) {
+    put_frame(out, w.a);
+    put_frame(out, w.b);
+    out.put_vector(w.h_a_mm);
+    out.put_vector(w.h_b_mm);
+  }
+  out.put_vector(r.settled_profile_mm);
+  out.put(r.repose_slope);
+  out.put(r.settled);
+  out.put(r.settle_time_s);
+  out.put(r.grains_initial);
+  dem::WorldCodec::write(*s.world, out);
+  return out.take();
+}
+
+JobState decode(const std::string& bytes, const std::string& hash, int threads) {
+  ByteReader in(bytes);
+  if (in.get<std::uint32_t>() != kCheckpointMagic) throw std::runtime_error("not a pileflow job checkpoint");
+  if (in.get_string() != hash) throw std::runtime_error("checkpoint belongs to a different job spec");
+  JobState s;
+  s.phase = in.get<Phase>();
+  s.below_since = in.get<double>();
+  s.settle_start = in.get<double>();
+  s.next_action = in.get<std::size_t>();
+  s.grain_steps = in.get<std::uint64_t>();
+  s.removed_reported = in.get<std::uint64_t>();
+  DemRecord& r = s.record;
+  r.series.grid = in.get<analysis::ProfileGrid>();
+  r.series.t_s = in.get_vector<double>();
+  r.series.h_mm.resize(in.get<std::uint64_t>());
+  for (auto& h : r.series.h_mm) h = in.get_vector<double>();
+  r.velocity_windows.resize(in.get<std::uint64_t>());
+  for (auto& w : r.velocity_windows) {
+    w.a = get_frame(in);
+    w.b = get_frame(in);
+    w.h_a_mm = in.get_vector<double>();
+    w.h_b_mm = in.get_vector<double>();
+  }
+  r.settled_profile_mm = in.get_vector<double>();
+  r.repose_slope = in.get<double>();
+  r.settled = in.get<bool>();
+  r.settle_time_s = in.get<double>();
+  r.grains_initial = in.get<std::uint64_t>();
+  s.world.emplace(dem::WorldCodec::read(in, threads));
+  if (!in.done()) throw std::runtime_error("job checkpoint has trailing bytes");
+  return s;
+}
+
+// Build (SPEC §5, §6.1): floor, random fill, relaxed; gravity on, floor still.
+JobState build(const proto::JobSpec& spec, int threads) {
+  const units::LabScale scale = scale_of(spec);
+  const dem::DerivedContact contact =
+      dem::derive_contact_law(spec.stiffness_kn(), spec.kt_over_kn(), spec.friction_mu(), spec.restitution());
+  dem::WorldConfig config;
+  config.dimension = static_cast<int>(spec.dimension());
+  config.law = contact.law;
+  config.dt = contact.collision_time / spec.dt_fraction();
+  config.gravity = 1.0;
+  const double radius = scale.length_to_core(spec.disk_radius_mm());
+  config.removal_radius = radius;
+  config.floor.amplitude = scale.length_to_core(spec.amplitude_mm());
+  config.floor.angular_frequency = 2.0 * std::numbers::pi * scale.frequency_to_core(spec.frequency_hz());
+  // Placeholder ramp far in the future until settling ends (then set for real).
+  config.floor.ramp_start = std::numeric_limits<double>::infinity();
+  config.skin = 0.3 + config.floor.max_excursion();
+
+  JobState s;
+  s.world.emplace(config, threads);
+  dem::build_floor(*s.world, radius);
+  dem::Rng rng(spec.seed());
+  dem::FillSpec fill;
+  fill.radius = radius;
+  fill.slope = spec.initial_slope();
+  fill.packing_fraction = spec.fill_fraction();
+  fill.min_diameter = spec.min_diameter_ratio();
+  dem::fill_pile(*s.world, fill, rng);
+  s.record.grains_initial = s.world->free_grain_count();
+  s.record.series.grid = profile_grid(spec);
+  return s;
+}
+
+class Runner {
+ public:
+  Runner(const proto::JobSpec& spec, const Hooks& hooks, const RunOptions& options)
+      : spec_(spec), hooks_(hooks), options_(options), scale_(scale_of(spec)), hash_(spec_hash(spec)),
+        actions_(schedule(spec)), last_checkpoint_(Clock::now()) {
+    checkpoint_every_ = hooks.checkpoint_every.count() > 0
+                            ? hooks.checkpoint_every
+                            : std::chrono::duration<double>(spec.checkpoint_every_s());
+  }
+
+  DemRecord run() {
+    if (options_.resume != nullptr) {
+      state_ = decode(*options_.resume, hash_, options_.threads);
+      note("resumed", "resumed from checkpoint at t = " + std::to_string(lab_time(*state_.world, scale_)) + " s");
+    } else {
+      progress(0.0, "build");
+      state_ = build(spec_, options_.threads);
+      note("built", std::to_string(state_.record.grains_initial) + " grains filled");
+      state_.settle_start = state_.world->time();
+    }
+    if (state_.phase == Phase::settling) settle();
+    vibrate();
+    DemRecord record = std::move(state_.record);
+    const World& world = *state_.world;
+    record.grains_removed = world.removed().count;
+    const double unit_volume = std::pow(spec_.grain_diameter_mm(), spec_.dimension());
+    record.removed_volume_mm3 = world.removed().volume * unit_volume;
+    record.steps = world.steps();
+    record.grain_steps = state_.grain_steps;
+    record.simulated_s = scale_.time_to_lab(world.time());
+    record.state_hash = world.state_hash();
+    return record;
+  }
+
+ private:
+  // Steps to the step nearest core_t. With `pollable`, it checks for cancel, interrupt
+  // and checkpoints every 0.01 s simulated on the way: where the stepping is split does
+  // not change it, so a checkpoint taken there resumes exactly.
+  void advance(double core_t, bool pollable) {
+    World& world = *state_.world;
+    const double target = core_t - 0.5 * world.config().dt;
+    const double chunk = scale_.time_to_core(0.01);
+    while (world.time() < target) {
+      if (pollable) poll();
+      const std::uint64_t before = world.steps();
+      const std::size_t grains = world.grains().size();
+      world.advance_to(pollable ? std::min(target, world.time() + chunk) : target);
+      state_.grain_steps += (world.steps() - before) * grains;
+      if (pollable) {
+        const double done_s = spec_.ramp_s() + lab_time(world, scale_);
+        progress(0.2 + 0.78 * std::clamp(done_s / (spec_.ramp_s() + spec_.duration_s()), 0.0, 1.0),
+                 lab_time(world, scale_) < 0.0 ? "ramp" : "vibrate");
+      }
+    }
+  }
+
+  // SPEC §6.2: settled once the kinetic energy per grain stayed below settle_energy for
+  // settle_hold_s, checked every 1/10 of the hold time (at least every 0.5 core units).
+  void settle() {
+    World& world = *state_.world;
+    const double hold = scale_.time_to_core(spec_.settle_hold_s());
+    const double limit = state_.settle_start + scale_.time_to_core(spec_.settle_max_s());
+    const double check = std::max(std::min(0.1 * hold, 0.5), 50.0 * world.config().dt);
+    bool settled = false;
+    while (!settled && world.time() < limit) {
+      poll();
+      advance(world.time() + check, false);
+      const double t = world.time();
+      if (world.kinetic_energy_per_free_grain() < spec_.settle_energy()) {
+        if (state_.below_since < 0.0) state_.below_since = t;
+        settled = t - state_.below_since >= hold;
+      } else {
+        state_.below_since = -1.0;
+      }
+      progress(0.02 + 0.18 * (t - state_.settle_start) / (limit - state_.settle_start), "settle");
+    }
+    DemRecord& r = state_.record;
+    r.settled = settled;
+    r.settle_time_s = scale_.time_to_lab(world.time() - state_.settle_start);
+    r.settled_profile_mm = profile_now(world, spec_, scale_);
+    const double radius = spec_.disk_radius_mm();
+    // Repose slope on the settled flanks: one line over r in [0.2 R, 0.8 R].
+    r.repose_slope = analysis::slope_at(r.series.grid, r.settled_profile_mm, 0.5 * radius, 0.3 * radius).slope;
+    if (!settled) {
+      note("warning", "pile did not settle within settle_max_s = " + std::to_string(spec_.settle_max_s()) +
+                          " s (kinetic energy per grain " + std::to_string(world.kinetic_energy_per_free_grain()) +
+                          "); vibrating anyway");
+    }
+    note("settled", "repose slope " + std::to_string(r.repose_slope) + " after " + std::to_string(r.settle_time_s) +
+                        " s; " + std::to_string(world.free_grain_count()) + " grains on the disk");
+    // The ramp starts now; t = 0 is its end (SPEC §5).
+    dem::FloorMotion& floor = world.mutable_config().floor;
+    floor.ramp_start = world.time();
+    floor.ramp_duration = scale_.time_to_core(spec_.ramp_s());
+    floor.phase_origin = floor.ramp_start + floor.ramp_duration;
+    state_.phase = Phase::vibrating;
+    maybe_checkpoint(true);
+  }
+
+  void vibrate() {
+    const double origin = state_.world->config().floor.phase_origin;
+    while (state_.next_action < actions_.size()) {
+      poll();
+      const Action& action = actions_[state_.next_action];
+      advance(origin + scale_.time_to_core(action.t_s), true);
+      perform(action);
+      ++state_.next_action;
+      report_removals();
+    }
+  }
+
+  void perform(const Action& action) {
+    World& world = *state_.world;
+    DemRecord& r = state_.record;
+    switch (action.kind) {
+      case ActionKind::ramp_done:
+        note("ramp_done", "vibration at full amplitude: Gamma = " + std::to_string(gamma()) +
+                              ", v_vib = " + std::to_string(v_vib_mm_s(spec_)) + " mm/s");
+        return;
+      case ActionKind::sample:
+        r.series.t_s.push_back(lab_time(world, scale_));
+        r.series.h_mm.push_back(profile_now(world, spec_, scale_));
+        return;
+      case ActionKind::window_start: {
+        VelocityWindow w;
+        const auto radii = analysis_radii_mm(spec_);
+        const double reach = 0.5 * spec_.column_width_mm() + 3.0 * spec_.grain_diameter_mm();
+        const dem::Grains& g = world.grains();
+        const bool planar = spec_.dimension() == 2;
+        w.a = frame_of(world, scale_, [&](std::size_t i) {
+          const Vec3& x = g.position[i];
+          const double r = scale_.length_to_lab(planar ? std::fabs(x.x) : std::hypot(x.x, x.y));
+          return std::any_of(radii.begin(), radii.end(), [&](double ra) { return std::fabs(r - ra) <= reach; });
+        });
+        w.h_a_mm = profile_now(world, spec_, scale_);
+        r.velocity_windows.push_back(std::move(w));
+        return;
+      }
+      case ActionKind::window_end: {
+        VelocityWindow& w = r.velocity_windows.at(action.index);
+        const std::unordered_set<std::uint64_t> ids(w.a.id.begin(), w.a.id.end());
+        const dem::Grains& g = world.grains();
+        w.b = frame_of(world, scale_, [&](std::size_t i) { return ids.count(g.id[i]) > 0; });
+        w.h_b_mm = profile_now(world, spec_, scale_);
+        return;
+      }
+    }
+  }
+
+  double gamma() const {
+    const double omega = 2.0 * std::numbers::pi * spec_.frequency_hz();
+    return spec_.amplitude_mm() * omega * omega / spec_.gravity_mm_s2();
+  }
+
+  void report_removals() {
+    const std::uint64_t removed = state_.world->removed().count;
+    if (removed >= state_.removed_reported + 50 || (removed > state_.removed_reported &&
+                                                     state_.next_action == actions_.size())) {
+      note("removed", std::to_string(removed) + " grains have left the disk");
+      state_.removed_reported = removed;
+    }
+  }
+
+  void poll() {
+    if (hooks_.cancelled && hooks_.cancelled()) throw Cancelled();
+    const bool interrupt = hooks_.interrupted && hooks_.interrupted();
+    maybe_checkpoint(interrupt);
+    if (interrupt) throw Interrupted();
+  }
+
+  void maybe_checkpoint(bool now) {
+    if (!hooks_.checkpoint) return;
+    const auto t = Clock::now();
+    if (!now && t - last_checkpoint_ < checkpoint_every_) return;
+    hooks_.checkpoint(encode(state_, hash_));
+    last_checkpoint_ = t;
+    note("checkpoint", "checkpoint at t = " + std::to_string(lab_time(*state_.world, scale_)) + " s");
+  }
+
+  void note(const std::string& kind, const std::string& message) {
+    if (hooks_.event) hooks_.event({kind, message, lab_time(*state_.world, scale_)});
+  }
+
+  void progress(double fraction, const std::string& stage) {
+    if (!hooks_.progress) return;
+    const auto t = Clock::now();
+    if (t - last_progress_ < std::chrono::milliseconds(200) && fraction < 1.0) return;
+    last_progress_ = t;
+    const double sim = state_.world ? lab_time(*state_.world, scale_) : 0.0;
+    hooks_.progress({std::clamp(fraction, 0.0, 1.0), stage, sim});
+  }
+
+  const proto::JobSpec& spec_;
+  const Hooks& hooks_;
+  const RunOptions& options_;
+  units::LabScale scale_;
+  std::string hash_;
+  std::vector<Action> actions_;
+  JobState state_;
+  Clock::time_point last_checkpoint_;
+  Clock::time_point last_progress_{};
+  std::chrono::duration<double> checkpoint_every_{};
+};
+
+}  // namespace
+
+double v_vib_mm_s(const proto::JobSpec& spec) {
+  return spec.amplitude_mm() * 2.0 * std::numbers::pi * spec.frequency_hz();
+}
+
+double velocity_window_s(const proto::JobSpec& spec) {
+  // Whole vibration periods so the shaking cancels (SPEC §7.5); 0.1 s without vibration.
+  return spec.frequency_hz() > 0.0 ? static_cast<double>(spec.velocity_periods()) / spec.frequency_hz() : 0.1;
+}
+
+DemRecord run_dem(const proto::JobSpec& spec, const Hooks& hooks, const RunOptions& options) {
+  Runner runner(spec, hooks, options);
+  return runner.run();
+}
+
+}  // namespace pileflow::job

@@ -1,0 +1,44 @@
+#pragma once
+// The DEM side of a job (SPEC §5-§7): build the floor and the pile, settle it under
+// gravity, ramp the vibration, run, and record what the analysis reads — the profile
+// series at the spec's cadence and grain frames for the velocity profiles. Resumable
+// from a checkpoint at any sample boundary with a bit-identical outcome.
+#include <string>
+#include <vector>
+
+#include "core/analysis/frame.h"
+#include "core/job/run.h"
+
+namespace pileflow::job {
+
+// Two frames of the grains in the analysis columns, whole vibration periods apart, with
+// the surface profiles at both instants.
+struct VelocityWindow {
+  analysis::GrainFrame a, b;
+  std::vector<double> h_a_mm, h_b_mm;
+};
+
+struct DemRecord {
+  analysis::ProfileSeries series;          // from t = 0 (end of the ramp)
+  std::vector<VelocityWindow> velocity_windows;
+  std::vector<double> settled_profile_mm;  // the settled pile before vibration
+  double repose_slope = 0.0;               // tan(theta_c) on the settled flanks
+  bool settled = false;                    // the kinetic-energy criterion was met
+  double settle_time_s = 0.0;              // simulated time spent settling
+  std::uint64_t grains_initial = 0;
+  std::uint64_t grains_removed = 0;
+  double removed_volume_mm3 = 0.0;         // mm^2 (area) in 2D
+  std::uint64_t steps = 0;
+  std::uint64_t grain_steps = 0;
+  double simulated_s = 0.0;                // settle + ramp + run
+  std::string state_hash;
+};
+
+// v_vib = A 2 pi f (SPEC §5), mm/s.
+double v_vib_mm_s(const proto::JobSpec& spec);
+// The displacement window of the velocity profiles: velocity_periods whole periods.
+double velocity_window_s(const proto::JobSpec& spec);
+
+DemRecord run_dem(const proto::JobSpec& spec, const Hooks& hooks, const RunOptions& options);
+
+}  // namespace pileflow::job

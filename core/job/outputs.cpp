@@ -1,0 +1,86 @@
+#include "core/job/outputs.h"
+
+#include <cmath>
+#include <numbers>
+
+#include "core/analysis/writers.h"
+#include "core/job/spec.h"
+
+namespace pileflow::job {
+namespace {
+
+using nlohmann::json;
+
+json number_or_null(double value) { return std::isfinite(value) ? json(value) : json(nullptr); }
+
+analysis::LabHeader header_of(const proto::JobSpec& spec, double repose_slope) {
+  analysis::LabHeader h;
+  h.geometry = spec.dimension() == 2 ? analysis::Geometry::planar : analysis::Geometry::axisymmetric;
+  h.pixel_pitch_mm = spec.grain_diameter_mm();
+  h.first_pixel_r_mm = 0.5 * spec.grain_diameter_mm();
+  h.frame_rate_hz = spec.sample_rate_hz();
+  h.amplitude_mm = spec.amplitude_mm();
+  h.frequency_hz = spec.frequency_hz();
+  h.grain_diameter_mm = spec.grain_diameter_mm();
+  h.repose_slope = repose_slope;
+  h.disk_radius_mm = spec.disk_radius_mm();
+  return h;
+}
+
+}  // namespace
+
+void fill_outputs(const proto::JobSpec& spec, const analysis::ProfileSeries& series,
+                  const std::vector<double>& settled_profile_mm, const analysis::AnalysisResult& analysis,
+                  const RunSummary& summary, Output& out) {
+  proto::Result& r = out.result;
+  const analysis::LabHeader header = header_of(spec, r.repose_slope());
+  out.files["profiles.csv"] = analysis::profiles_csv(series, header);
+  if (!settled_profile_mm.empty()) {
+    analysis::ProfileSeries settled;
+    settled.grid = series.grid;
+    settled.t_s = {0.0};
+    settled.h_mm = {settled_profile_mm};
+    out.files["settled_profile.csv"] = analysis::profiles_csv(settled, header);
+  }
+  out.files["measurements.csv"] = analysis::measurements_csv(analysis.measurements);
+  out.files["velocity_profiles.csv"] = analysis::velocity_profiles_csv(analysis.velocity_profiles);
+  out.files["fits.json"] = analysis::fits_json(analysis).dump(2) + "\n";
+  analysis::fill_fits(analysis, r);
+
+  // Fitted values by parameter name, null where a fit gave none.
+  json fit_values = json::object();
+  for (const analysis::FitResult* fit : {&analysis.fits.ndt_bulk, &analysis.fits.ndt_bulk_mu_fixed,
+                                         &analysis.fits.ndt_surface, &analysis.fits.layer}) {
+    const std::string suffix = fit == &analysis.fits.ndt_bulk_mu_fixed ? "_mu_fixed" : "";
+    for (const auto& p : fit->parameters) {
+      fit_values[p.name + suffix] = number_or_null(fit->ok ? p.value : NAN);
+      fit_values[p.name + suffix + "_err"] = number_or_null(fit->ok ? p.std_error : NAN);
+    }
+    fit_values[fit->name + "_points_used"] = fit->used.size();
+  }
+
+  json s;
+  s["model"] = spec.model() == proto::MODEL_DEM ? "dem" : "ndt";
+  s["dimension"] = spec.dimension();
+  s["spec_hash"] = spec_hash(spec);
+  s["grains_initial"] = r.grains_initial();
+  s["grains_removed"] = r.grains_removed();
+  s["removed_volume"] = summary.removed_volume;
+  s["repose_slope"] = number_or_null(r.repose_slope());
+  s["settled"] = summary.settled;
+  s["settle_time_s"] = summary.settle_time_s;
+  s["steps"] = r.steps();
+  s["simulated_s"] = r.simulated_s();
+  s["wall_s"] = r.wall_s();
+  s["grain_steps_per_s"] = r.grain_steps_per_s();
+  s["state_hash"] = r.state_hash();
+  s["v_vib_mm_s"] = spec.amplitude_mm() * 2.0 * std::numbers::pi * spec.frequency_hz();
+  s["fits"] = fit_values;
+  json files = json::array();
+  for (const auto& [name, content] : out.files) files.push_back(name);
+  s["files"] = files;
+  out.summary = s;
+  r.set_summary_json(s.dump());
+}
+
+}  // namespace pileflow::job

@@ -1,0 +1,111 @@
+#include "core/job/run.h"
+
+#include <chrono>
+#include <cmath>
+
+#include "core/analysis/profile_ops.h"
+#include "core/analysis/simulation.h"
+#include "core/job/dem_job.h"
+#include "core/job/outputs.h"
+#include "core/job/spec.h"
+#include "core/ndt/from_spec.h"
+#include "core/ndt/solve.h"
+
+namespace pileflow::job {
+namespace {
+
+using Clock = std::chrono::steady_clock;
+
+analysis::SimulationOptions analysis_options(const proto::JobSpec& spec, double repose_slope) {
+  analysis::SimulationOptions o;
+  o.geometry = spec.dimension() == 2 ? analysis::Geometry::planar : analysis::Geometry::axisymmetric;
+  o.radii_mm = analysis_radii_mm(spec);
+  o.slope_half_window_mm = spec.slope_half_window_mm();
+  o.flux_window_s = spec.flux_window_s();
+  o.v_vib_mm_s = v_vib_mm_s(spec);
+  o.repose_slope = repose_slope;
+  o.grain_d_mm = spec.grain_diameter_mm();
+  return o;
+}
+
+std::vector<analysis::VelocityProfile> velocity_profiles(const proto::JobSpec& spec, const DemRecord& record) {
+  std::vector<analysis::VelocityProfile> out;
+  for (const VelocityWindow& w : record.velocity_windows) {
+    if (w.b.id.empty() && !w.a.id.empty()) continue;  // window never closed
+    const auto h = analysis::mean_profile(w.h_a_mm, w.h_b_mm);
+    for (double r : analysis_radii_mm(spec)) {
+      out.push_back(analysis::velocity_profile(w.a, w.b, h, record.series.grid, r, spec.column_width_mm(),
+                                               spec.grain_diameter_mm()));
+    }
+  }
+  return out;
+}
+
+Output run_dem_job(const proto::JobSpec& spec, const Hooks& hooks, const RunOptions& options) {
+  const auto start = Clock::now();
+  DemRecord record = run_dem(spec, hooks, options);
+  if (hooks.progress) hooks.progress({0.98, "analyse", record.simulated_s});
+  const auto profiles = velocity_profiles(spec, record);
+  const analysis::AnalysisResult analysis =
+      analysis::analyze_simulation(record.series, profiles, analysis_options(spec, record.repose_slope));
+  const double wall = std::chrono::duration<double>(Clock::now() - start).count();
+
+  Output out;
+  proto::Result& r = out.result;
+  r.set_grains_initial(record.grains_initial);
+  r.set_grains_removed(record.grains_removed);
+  r.set_repose_slope(record.repose_slope);
+  r.set_steps(record.steps);
+  r.set_simulated_s(record.simulated_s);
+  r.set_wall_s(wall);
+  r.set_grain_steps_per_s(wall > 0 ? static_cast<double>(record.grain_steps) / wall : 0.0);
+  r.set_state_hash(record.state_hash);
+  RunSummary summary{record.settled, record.settle_time_s, record.removed_volume_mm3};
+  fill_outputs(spec, record.series, record.settled_profile_mm, analysis, summary, out);
+  return out;
+}
+
+Output run_ndt_job(const proto::JobSpec& spec, const Hooks& hooks, const RunOptions& options) {
+  const auto start = Clock::now();
+  const ndt::Problem problem = ndt::problem_from_spec(spec, options.initial_profile);
+  const ndt::Solution solution = ndt::solve(problem, [&](const ndt::SolveProgress& p) {
+    if (hooks.cancelled && hooks.cancelled()) throw Cancelled();
+    if (hooks.progress) hooks.progress({0.98 * p.fraction, "ndt", p.sim_time_s});
+  });
+  const analysis::AnalysisResult analysis =
+      analysis::analyze_simulation(solution.profiles, {}, analysis_options(spec, spec.ndt_mu()));
+  const double wall = std::chrono::duration<double>(Clock::now() - start).count();
+  Output out;
+  proto::Result& r = out.result;
+  r.set_repose_slope(spec.ndt_mu());
+  r.set_steps(solution.stats.steps);
+  r.set_simulated_s(spec.duration_s());
+  r.set_wall_s(wall);
+  // The continuum run's own state: the last profile.
+  std::uint64_t h = 1469598103934665603ULL;
+  for (const auto& frame : solution.profiles.h_mm) h = fnv1a64(frame.data(), frame.size() * sizeof(double), h);
+  r.set_state_hash(hex64(h));
+  const double outflow = solution.outflow_volume.empty() ? 0.0 : solution.outflow_volume.back();
+  RunSummary summary{true, 0.0, outflow};
+  std::vector<double> initial = solution.profiles.h_mm.empty() ? std::vector<double>{} : solution.profiles.h_mm.front();
+  fill_outputs(spec, solution.profiles, initial, analysis, summary, out);
+  return out;
+}
+
+}  // namespace
+
+Output run(const proto::JobSpec& spec, const Hooks& hooks, const RunOptions& options) {
+  validate(spec);
+  switch (spec.model()) {
+    case proto::MODEL_DEM:
+      return run_dem_job(spec, hooks, options);
+    case proto::MODEL_NDT:
+      return run_ndt_job(spec, hooks, options);
+    case proto::Model_INT_MIN_SENTINEL_DO_NOT_USE_:
+    case proto::Model_INT_MAX_SENTINEL_DO_NOT_USE_:
+      break;
+  }
+  throw SpecError("model", std::to_string(spec.model()), "dem or ndt");
+}
+
+}  // namespace pileflow::job

@@ -1,0 +1,167 @@
+// Conservation and stability: an elastic frictionless dense gas in a box of fixed grains
+// conserves energy (velocity Verlet is symplectic for the conservative spring, so the
+// error stays bounded instead of drifting); a grain on a floor shaken with Gamma < 1 never
+// leaves it; a shaken pile at Gamma = 10 and a stiff k_n = 1e6 stay bounded.
+#include <gtest/gtest.h>
+
+#include <algorithm>
+#include <cmath>
+#include <numbers>
+
+#include "core/dem/pile.h"
+#include "core/dem/rng.h"
+#include "tests/dem/helpers.h"
+
+namespace pileflow::dem {
+namespace {
+
+// Fixed grains of diameter 1 spaced 0.6 apart on the faces of the cube (square in 2D)
+// |x|, |y|, |z| <= half + 0.5: no free grain (d >= 0.7) can pass between them.
+void build_box(World& w, double half) {
+  const double edge = half + 0.5;
+  const auto count = static_cast<int>(std::ceil(2 * edge / 0.6));
+  const double step = 2 * edge / count;
+  const bool planar = w.config().dimension == 2;
+  for (int a = 0; a <= count; ++a) {
+    const double u = -edge + a * step;
+    if (planar) {
+      for (const Vec3 x : {Vec3{u, 0, -edge}, Vec3{u, 0, edge}, Vec3{-edge, 0, u}, Vec3{edge, 0, u}}) {
+        w.add_grain(x, {}, {}, 1.0, GrainKind::floor);
+      }
+      continue;
+    }
+    for (int b = 0; b <= count; ++b) {
+      const double v = -edge + b * step;
+      for (const Vec3 x : {Vec3{u, v, -edge}, Vec3{u, v, edge}, Vec3{u, -edge, v}, Vec3{u, edge, v},
+                           Vec3{-edge, u, v}, Vec3{edge, u, v}}) {
+        w.add_grain(x, {}, {}, 1.0, GrainKind::floor);
+      }
+    }
+  }
+}
+
+class Conservation : public ::testing::TestWithParam<int> {};
+
+TEST_P(Conservation, ElasticFrictionlessGasEnergyBounded) {
+  const int dim = GetParam();
+  WorldConfig cfg = testing::config(dim, 1e4, 2.0 / 7.0, 0.0, 1.0, 50.0);
+  World w(cfg);
+  const double half = dim == 2 ? 7.0 : 3.5;
+  build_box(w, half);
+  Rng rng(7);
+  // Grains on a lattice (no initial overlap) with random velocities: packing ~0.4-0.5.
+  for (double x = -half + 0.5; x <= half - 0.5; x += 1.05) {
+    for (double y = dim == 2 ? 0.0 : -half + 0.5; y <= (dim == 2 ? 0.0 : half - 0.5); y += 1.05) {
+      for (double z = -half + 0.5; z <= half - 0.5; z += 1.05) {
+        const Vec3 v{rng.uniform(-1, 1), dim == 2 ? 0.0 : rng.uniform(-1, 1), rng.uniform(-1, 1)};
+        w.add_grain({x, y, z}, v, {}, rng.uniform(0.7071, 1.0), GrainKind::free);
+      }
+    }
+  }
+  w.prepare();
+  const double e0 = w.energies().total();
+  double worst = 0.0;
+  for (int k = 0; k < 100000; ++k) {
+    w.step();
+    if (k % 100 == 0) worst = std::max(worst, std::fabs(w.energies().total() - e0) / e0);
+  }
+  const double drift = std::fabs(w.energies().total() - e0) / e0;
+  RecordProperty("max_relative_energy_error", std::to_string(worst));
+  // Bounded: at dt = t_col/50 the energy error of a contact is O((dt/t_col)^2) ~ 1e-3
+  // while it lasts and vanishes once the grains separate; no secular drift.
+  EXPECT_LT(worst, 5e-3);
+  EXPECT_LT(drift, 1e-3);
+  EXPECT_GT(w.neighbour_rebuilds(), 10U);
+}
+
+TEST_P(Conservation, GrainOnFloorBelowOneGNeverLeavesIt) {
+  const int dim = GetParam();
+  WorldConfig cfg = testing::config(dim, 1e4, 2.0 / 7.0, 0.8, 0.8, 20.0, 1.0);
+  // Gamma = A omega^2 / g = 0.5 at the reference frequency (200 Hz = 1.43 core units).
+  const double omega = 2 * std::numbers::pi * 1.43;
+  cfg.floor.amplitude = 0.5 / (omega * omega);
+  cfg.floor.angular_frequency = omega;
+  cfg.floor.ramp_duration = 1.0;
+  cfg.skin = 0.3 + cfg.floor.max_excursion();
+  World w(cfg);
+  build_floor(w, 3.0);
+  const auto grain = w.add_grain({0.0, 0.0, 0.5 - 1e-4}, {}, {}, 1.0, GrainKind::free);
+  w.advance_to(2.0);  // ramp over and settled on the floor
+  for (int k = 0; k < 20000; ++k) {
+    w.step();
+    ASSERT_GT(w.energies().contacts, 0U) << "grain lost contact at t = " << w.time();
+  }
+  EXPECT_LT(std::fabs(testing::position(w, grain).x), 0.05);
+}
+
+TEST_P(Conservation, ShakenPileAtGammaTenStaysBounded) {
+  const int dim = GetParam();
+  WorldConfig cfg = testing::config(dim, 1e4, 2.0 / 7.0, 0.8, 0.8, 20.0, 1.0);
+  const double omega = 2 * std::numbers::pi * 1.43;
+  cfg.floor.amplitude = 10.0 / (omega * omega);  // Gamma = 10
+  cfg.floor.angular_frequency = omega;
+  cfg.floor.ramp_duration = 0.5;
+  cfg.skin = 0.3 + cfg.floor.max_excursion();
+  const double radius = dim == 2 ? 15.0 : 6.0;
+  cfg.removal_radius = radius;
+  World w(cfg);
+  build_floor(w, radius);
+  Rng rng(3);
+  FillSpec fill;
+  fill.radius = radius;
+  fill.slope = 0.6;
+  fill.packing_fraction = dim == 2 ? 0.75 : 0.55;
+  fill_pile(w, fill, rng);
+  double worst_overlap = 0.0;
+  while (w.time() < 20.0) {
+    w.step();
+    const auto& g = w.grains();
+    const auto& c = w.contacts();
+    for (std::size_t p = 0; p < c.size(); ++p) {
+      const double ov = 0.5 * (g.diameter[c.first[p]] + g.diameter[c.second[p]]) -
+                        norm(g.position[c.first[p]] - g.position[c.second[p]]);
+      worst_overlap = std::max(worst_overlap, ov);
+    }
+    // No grain tunnels through the floor: centres over the disk stay above its top.
+    for (std::size_t i = 0; i < g.size(); ++i) {
+      if (g.kind[i] != GrainKind::free) continue;
+      const double r = dim == 2 ? std::fabs(g.position[i].x) : std::hypot(g.position[i].x, g.position[i].y);
+      if (r < radius - 1.0) {
+        ASSERT_GT(g.position[i].z, -cfg.floor.amplitude) << "grain " << g.id[i] << " below the floor";
+      }
+    }
+  }
+  // Impacts at the floor's peak speed v = A omega ~ 1.1 sqrt(g d) compress by about
+  // v sqrt(m/k_n) ~ 0.011 d; allow a few times that.
+  EXPECT_LT(worst_overlap, 0.05);
+}
+
+TEST_P(Conservation, SettledPileStaysPut) {
+  const int dim = GetParam();
+  WorldConfig cfg = testing::config(dim, 1e4, 2.0 / 7.0, 0.8, 0.8, 20.0, 1.0);
+  const double radius = dim == 2 ? 15.0 : 6.0;
+  cfg.removal_radius = radius;
+  World w(cfg);
+  build_floor(w, radius);
+  Rng rng(5);
+  FillSpec fill;
+  fill.radius = radius;
+  fill.slope = 0.4;
+  fill.packing_fraction = dim == 2 ? 0.75 : 0.55;
+  fill_pile(w, fill, rng);
+  w.advance_to(60.0);
+  ASSERT_LT(w.kinetic_energy_per_free_grain(), 1e-5);
+  const auto before = w.grains();
+  w.advance_to(90.0);
+  double worst = 0.0;
+  for (std::size_t i = 0; i < before.size(); ++i) {
+    worst = std::max(worst, norm(testing::position(w, before.id[i]) - before.position[i]));
+  }
+  EXPECT_LT(worst, 0.01);
+}
+
+INSTANTIATE_TEST_SUITE_P(Dimensions, Conservation, ::testing::Values(2, 3),
+                         [](const auto& info) { return std::to_string(info.param) + "D"; });
+
+}  // namespace
+}  // namespace pileflow::dem
