@@ -1,0 +1,148 @@
+// Contact history must survive neighbour-list rebuilds, re-sorting of grains, removal of
+// other grains and checkpoint/restart, bit for bit (SPEC §3); blow-ups are reported.
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <cstring>
+
+#include "core/dem/blowup.h"
+#include "core/dem/checkpoint.h"
+#include "core/dem/pile.h"
+#include "tests/dem/helpers.h"
+
+namespace pileflow::dem {
+namespace {
+
+bool same_bits(const Vec3& a, const Vec3& b) { return std::memcmp(&a, &b, sizeof(Vec3)) == 0; }
+
+// Two grains in a long sticking contact (a grain rolling/sliding on a fixed grain under
+// gravity) plus bystanders far away, which the variants below disturb.
+struct Scene {
+  World world;
+  std::uint64_t roller = 0, far_a = 0, far_b = 0;
+};
+
+Scene make_scene(int dim) {
+  WorldConfig cfg = testing::config(dim, 1e4, 2.0 / 7.0, 0.8, 0.8, 20.0, 1.0);
+  Scene s{World(cfg)};
+  s.world.add_grain({0, 0, -50.0}, {}, {}, 100.0, GrainKind::floor);
+  s.roller = s.world.add_grain({0, 0, 0.5 - 1e-4}, {0.3, 0, 0}, {}, 0.9, GrainKind::free);
+  s.far_a = s.world.add_grain({30.0, 0, 5.0}, {}, {}, 0.8, GrainKind::free);
+  s.far_b = s.world.add_grain({-30.0, 0, 5.0}, {}, {}, 0.8, GrainKind::free);
+  return s;
+}
+
+class History : public ::testing::TestWithParam<int> {};
+
+TEST_P(History, SurvivesRebuildsResortingRemovalAndRestart) {
+  const int dim = GetParam();
+  constexpr int kSteps = 3000;
+  Scene reference = make_scene(dim);
+  for (int k = 0; k < kSteps; ++k) reference.world.step();
+  const Vec3 x_ref = testing::position(reference.world, reference.roller);
+  const Vec3 w_ref = testing::spin(reference.world, reference.roller);
+  // The contact really carried a tangential spring all along.
+  ASSERT_GT(std::fabs(w_ref.y), 0.1);
+
+  Scene rebuilt = make_scene(dim);
+  for (int k = 0; k < kSteps; ++k) {
+    rebuilt.world.request_rebuild();  // rebuild and re-sort before every force evaluation
+    rebuilt.world.step();
+  }
+  EXPECT_GE(rebuilt.world.neighbour_rebuilds(), static_cast<std::uint64_t>(kSteps));
+  EXPECT_TRUE(same_bits(testing::position(rebuilt.world, rebuilt.roller), x_ref));
+  EXPECT_TRUE(same_bits(testing::spin(rebuilt.world, rebuilt.roller), w_ref));
+
+  Scene removed = make_scene(dim);
+  for (int k = 0; k < kSteps; ++k) {
+    if (k == kSteps / 3) removed.world.remove_grain(removed.far_a);
+    if (k == 2 * kSteps / 3) removed.world.remove_grain(removed.far_b);
+    removed.world.step();
+  }
+  EXPECT_EQ(removed.world.removed().count, 2U);
+  EXPECT_TRUE(same_bits(testing::position(removed.world, removed.roller), x_ref));
+  EXPECT_TRUE(same_bits(testing::spin(removed.world, removed.roller), w_ref));
+
+  Scene first_half = make_scene(dim);
+  for (int k = 0; k < kSteps / 2; ++k) first_half.world.step();
+  const std::string bytes = serialize_world(first_half.world);
+  World restarted = deserialize_world(bytes, 1);
+  for (int k = kSteps / 2; k < kSteps; ++k) restarted.step();
+  EXPECT_EQ(restarted.state_hash(), reference.world.state_hash());
+}
+
+TEST_P(History, PileStateIsIdenticalForOneAndTwoThreadsAndAfterRestart) {
+  const int dim = GetParam();
+  auto build = [&](int threads) {
+    WorldConfig cfg = testing::config(dim, 1e4, 2.0 / 7.0, 0.8, 0.8, 20.0, 1.0);
+    cfg.floor.amplitude = 0.08;
+    cfg.floor.angular_frequency = 2 * 3.14159265358979 * 1.43;
+    cfg.floor.ramp_duration = 2.0;
+    cfg.skin = 0.3 + cfg.floor.max_excursion();
+    const double radius = dim == 2 ? 20.0 : 7.0;
+    cfg.removal_radius = radius;
+    World w(cfg, threads);
+    build_floor(w, radius);
+    Rng rng(11);
+    FillSpec fill;
+    fill.radius = radius;
+    fill.packing_fraction = dim == 2 ? 0.75 : 0.55;
+    fill_pile(w, fill, rng);
+    return w;
+  };
+  World one = build(1);
+  World two = build(2);
+  EXPECT_EQ(one.state_hash(), two.state_hash());
+  one.advance_to(5.0);
+  two.advance_to(5.0);
+  EXPECT_EQ(one.state_hash(), two.state_hash());
+  World restarted = deserialize_world(serialize_world(one), 2);
+  one.advance_to(10.0);
+  restarted.advance_to(10.0);
+  two.advance_to(10.0);
+  EXPECT_GT(one.removed().count + one.contacts().size(), 0U);
+  EXPECT_EQ(one.state_hash(), two.state_hash());
+  EXPECT_EQ(one.state_hash(), restarted.state_hash());
+}
+
+TEST_P(History, TruncatedCheckpointIsRefused) {
+  Scene s = make_scene(GetParam());
+  s.world.step();
+  std::string bytes = serialize_world(s.world);
+  EXPECT_THROW(deserialize_world(bytes.substr(0, bytes.size() / 2), 1), std::runtime_error);
+  bytes[0] ^= 0x5a;
+  EXPECT_THROW(deserialize_world(bytes, 1), std::runtime_error);
+}
+
+TEST_P(History, BlowUpNamesStepGrainAndQuantity) {
+  const int dim = GetParam();
+  // A very soft contact hit hard: the overlap passes the limit.
+  WorldConfig cfg = testing::config(dim, 1e2, 2.0 / 7.0, 0.8, 0.8, 20.0);
+  World w(cfg);
+  w.add_grain({-1.05, 0, 0}, {50.0, 0, 0}, {}, 1.0, GrainKind::free);
+  w.add_grain({0, 0, 0}, {}, {}, 1.0, GrainKind::free);
+  try {
+    w.advance_to(1.0);
+    FAIL() << "no blow-up reported";
+  } catch (const BlowUp& e) {
+    const std::string what = e.what();
+    EXPECT_NE(what.find("step"), std::string::npos);
+    EXPECT_NE(what.find("grain"), std::string::npos);
+    EXPECT_NE(what.find("overlap"), std::string::npos);
+  }
+  World nan_world(cfg);
+  nan_world.add_grain({0, 0, 0}, {std::nan(""), 0, 0}, {}, 1.0, GrainKind::free);
+  try {
+    nan_world.step();
+    FAIL() << "no blow-up reported";
+  } catch (const BlowUp& e) {
+    EXPECT_NE(std::string(e.what()).find("not finite"), std::string::npos);
+    EXPECT_EQ(e.grain_id(), 0U);
+  }
+}
+
+INSTANTIATE_TEST_SUITE_P(Dimensions, History, ::testing::Values(2, 3),
+                         [](const auto& info) { return std::to_string(info.param) + "D"; });
+
+}  // namespace
+}  // namespace pileflow::dem
