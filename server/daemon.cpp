@@ -87,7 +87,8 @@ class Loop {
         auto job = store_.start(*next);
         if (!job) return;
         scheduler_.served(job->owner());
-        pool_.start(job->id(), [this, job = std::move(*job)](const JobFlags& flags) {
+        const std::int64_t id = job->id();
+        pool_.start(id, [this, job = std::move(*job)](const JobFlags& flags) {
           execute_job(store_, checkpoints_, job, config_.threads_per_job, flags);
         });
       }

@@ -6,6 +6,7 @@
 
 #include "core/job/run.h"
 #include "core/job/spec.h"
+#include "server/initial_profile.h"
 #include "server/protocol.h"
 
 namespace pileflow::server {
@@ -71,6 +72,8 @@ void execute_job(Store& store, const CheckpointFiles& checkpoints, const proto::
   }
 
   try {
+    const auto initial_profile = initial_profile_for(store, job.spec());
+    if (initial_profile) options.initial_profile = &*initial_profile;
     const job::Output output = job::run(job.spec(), hooks, options);
     store.finish_succeeded(id, output);
     checkpoints.remove(id);

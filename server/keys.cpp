@@ -72,7 +72,8 @@ Users Users::load(const std::filesystem::path& file) {
   int number = 0;
   while (std::getline(in, line)) {
     ++number;
-    if (auto hash = line.find('#'); hash != std::string::npos) line.erase(hash);
+    // '#' is also a Z85 character, so only a line that starts with it is a comment.
+    if (const auto first = line.find_first_not_of(" \t"); first != std::string::npos && line[first] == '#') continue;
     std::stringstream words(line);
     User user;
     std::string flag, extra;

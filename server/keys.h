@@ -1,6 +1,6 @@
 #pragma once
 // CURVE keys as Z85 text files (PREFIX.public, PREFIX.secret) and the users file
-// (`name public-key [admin]` per line; `#` starts a comment).
+// (`name public-key [admin]` per line; lines starting with `#` are comments).
 #include <filesystem>
 #include <optional>
 #include <string>

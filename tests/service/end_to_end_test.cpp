@@ -1,0 +1,117 @@
+// submit -> watch -> results -> table -> export -> plot against a real pileflowd, in 2D and
+// 3D; identical specs; sweeps; fair share.
+#include <filesystem>
+
+#include <gtest/gtest.h>
+
+#include "tests/service/harness.h"
+
+namespace pileflow::testing {
+namespace {
+
+void end_to_end(const std::string& preset, const std::string& duration) {
+  TempDir dir;
+  Daemon daemon(dir);
+  const auto submitted = daemon.client_json({"submit", "--preset", preset, "--set", "duration_s=" + duration});
+  const std::int64_t id = submitted["id"];
+  EXPECT_EQ(submitted["existed"], false);
+
+  const auto watched = daemon.client({"watch", std::to_string(id), "--max-wait", "600"});
+  EXPECT_EQ(watched.exit_code, 0) << watched.err;
+  EXPECT_NE(watched.out.find("100.0% succeeded"), std::string::npos) << watched.out;
+  EXPECT_NE(watched.out.find("settled"), std::string::npos) << watched.out;
+
+  const auto job = daemon.client_json({"show", std::to_string(id)});
+  EXPECT_EQ(job["state"], "succeeded");
+  EXPECT_EQ(job["error"], "");
+  EXPECT_DOUBLE_EQ(job["progress"].get<double>(), 1.0);
+  EXPECT_EQ(job["state_hash"].get<std::string>().size(), 16u);
+  for (const char* fit : {"ndt_bulk", "ndt_bulk_mu_fixed", "ndt_surface", "layer"}) EXPECT_TRUE(job["fits"].contains(fit)) << fit;
+
+  const auto events = daemon.client_json({"events", std::to_string(id)});
+  std::set<std::string> kinds;
+  for (const auto& e : events) kinds.insert(e["kind"].get<std::string>());
+  for (const char* kind : {"state", "settled", "ramp_done"}) EXPECT_TRUE(kinds.count(kind)) << kind;
+
+  const auto table = daemon.client_json({"table", "--by", "dimension,restitution"});
+  ASSERT_EQ(table["rows"].size(), 1u);
+  EXPECT_EQ(table["rows"][0]["count"], 1);
+  EXPECT_TRUE(table["rows"][0]["values"].contains("repose_slope"));
+  const auto human = daemon.client({"table", "--by", "restitution"});
+  EXPECT_EQ(human.exit_code, 0);
+  EXPECT_NE(human.out.find("restitution"), std::string::npos);
+
+  const auto exported = daemon.client_json({"export", std::to_string(id), "--out", (dir / "export").string()});
+  for (const char* file : {"measurements.csv", "profiles.csv", "velocity_profiles.csv", "fits.json", "job.json"}) {
+    EXPECT_TRUE(std::filesystem::exists(dir / "export" / file)) << file;
+  }
+  const auto plotted = daemon.client({"plot", std::to_string(id), "--out", (dir / "plots").string(), "--json"});
+  ASSERT_EQ(plotted.exit_code, 0) << plotted.err;
+  for (const auto& png : plotted.json()["png"]) {
+    EXPECT_GT(std::filesystem::file_size(png.get<std::string>()), 1000u) << png;
+  }
+  EXPECT_EQ(plotted.json()["png"].size(), 5u);
+  const auto table_plot = daemon.client({"plot", "--table", "--by", "restitution", "--value", "repose_slope", "--out",
+                                         (dir / "table").string()});
+  EXPECT_EQ(table_plot.exit_code, 0) << table_plot.err;
+  EXPECT_EQ(daemon.terminate(), 0);
+  EXPECT_EQ(integrity_check(daemon.database()), "ok");
+}
+
+TEST(Service, EndToEnd2D) { end_to_end("small-2d", "0.3"); }
+
+TEST(Service, EndToEnd3D) { end_to_end("small-3d", "0.05"); }
+
+TEST(Service, IdenticalSpecAndSweepAndFairShare) {
+  TempDir dir;
+  Daemon daemon(dir, {"--workers", "1"});
+  const std::map<std::string, std::string> alice = {{"PILEFLOW_USER", "alice"}};
+  const std::map<std::string, std::string> bob = {{"PILEFLOW_USER", "bob"}};
+  // alice's sweep: 3 restitutions x 2 amplitudes x 2 replicates = 12 jobs.
+  const auto sweep = daemon.client_json({"sweep", "--preset", "small-2d", "--set", "duration_s=0.05", "--set",
+                                         "restitution=0.7,0.8,0.9", "--set", "amplitude_mm=0.02:0.03:0.01",
+                                         "--replicates", "2"},
+                                        alice);
+  ASSERT_EQ(sweep["count"], 12);
+  std::set<std::string> seen;
+  for (const auto& id : sweep["ids"]) {
+    const auto job = daemon.client_json({"show", std::to_string(id.get<std::int64_t>())});
+    const auto& spec = job["spec"];
+    seen.insert(std::to_string(spec["restitution"].get<double>()) + "/" +
+                std::to_string(spec["amplitude_mm"].get<double>()) + "/" + std::to_string(spec["seed"].get<int>()));
+    EXPECT_EQ(job["owner"], "alice");
+  }
+  EXPECT_EQ(seen.size(), 12u);
+  // The same sweep again: all twelve are recognised.
+  const auto again = daemon.client_json({"sweep", "--preset", "small-2d", "--set", "duration_s=0.05", "--set",
+                                         "restitution=0.7,0.8,0.9", "--set", "amplitude_mm=0.02:0.03:0.01",
+                                         "--replicates", "2"},
+                                        bob);
+  EXPECT_EQ(again["ids"], sweep["ids"]);
+  for (const auto& existed : again["existed"]) EXPECT_TRUE(existed.get<bool>());
+  // One identical submit, and a forced one.
+  const auto one = daemon.client_json({"submit", "--preset", "small-2d", "--set", "duration_s=0.05", "--set",
+                                       "restitution=0.7", "--set", "amplitude_mm=0.02"},
+                                      alice);
+  EXPECT_TRUE(one["existed"].get<bool>());
+  EXPECT_EQ(one["id"], sweep["ids"][0]);
+
+  // bob's single job is served right after alice's current one, not after her sweep.
+  const auto bobs = daemon.client_json({"submit", "--preset", "small-2d", "--set", "duration_s=0.05", "--set", "seed=77"}, bob);
+  const std::int64_t bob_id = bobs["id"];
+  const auto bob_done = wait_for_job(daemon, bob_id);
+  EXPECT_EQ(bob_done["state"], "succeeded");
+  int alice_started = 0;
+  for (const auto& job : daemon.client_json({"ls", "--owner", "alice", "--limit", "100"})) {
+    if (job["state"] != "queued") ++alice_started;
+  }
+  EXPECT_LE(alice_started, 2) << "bob waited behind alice's sweep";
+  EXPECT_EQ(daemon.client_json({"ls", "--owner", "bob"}).size(), 1u);
+  EXPECT_EQ(daemon.client_json({"ls", "--state", "succeeded"}).size() >= 1u, true);
+  for (const auto& id : sweep["ids"]) daemon.client({"cancel", std::to_string(id.get<std::int64_t>())}, alice);
+  EXPECT_EQ(daemon.terminate(), 0);
+  EXPECT_EQ(integrity_check(daemon.database()), "ok");
+}
+
+}  // namespace
+}  // namespace pileflow::testing
