@@ -13,6 +13,7 @@
 
 #include "client/cmd_common.h"
 #include "client/command.h"
+#include "core/analysis/lab_file.h"
 
 extern char** environ;
 
@@ -56,11 +57,15 @@ struct Csv {
     }
     return csv;
   }
-  int column(const std::string& name) const {
-    for (std::size_t i = 0; i < names.size(); ++i) {
-      if (names[i] == name) return static_cast<int>(i);
+  int column(const std::string& name) const { return column({name}); }
+  // The first of these names that the file has.
+  int column(std::initializer_list<std::string> candidates) const {
+    for (const auto& name : candidates) {
+      for (std::size_t i = 0; i < names.size(); ++i) {
+        if (names[i] == name) return static_cast<int>(i);
+      }
     }
-    throw std::runtime_error("the stored CSV has no column " + name);
+    throw std::runtime_error("the stored CSV has no column " + *candidates.begin());
   }
 };
 
@@ -163,20 +168,16 @@ std::vector<std::string> plot_job(const proto::Reply& reply, const fs::path& out
   const Csv measurements = Csv::parse(reply.files().at("measurements.csv"));
   const int slope = measurements.column("slope"), v_bar = measurements.column("v_bar_mm_s"),
             v_t0 = measurements.column("v_t0_mm_s"), h = measurements.column("h_mm"), h_s = measurements.column("h_s_mm");
-  DataFile points(out / "measurements.dat");
-  points.next_block("measured");
+  // One data file per plot: a row enters where its two numbers are finite.
+  DataFile bulk(out / "v_bar.dat"), surface(out / "v_t0.dat"), layer(out / "h_s_over_h.dat");
+  for (auto* data : {&bulk, &surface, &layer}) data->next_block("measured");
   for (const auto& row : measurements.rows) {
-    points.point({row[static_cast<std::size_t>(slope)], row[static_cast<std::size_t>(v_bar)],
-                  row[static_cast<std::size_t>(v_t0)], row[static_cast<std::size_t>(h_s)] / row[static_cast<std::size_t>(h)]});
+    const double s = row[static_cast<std::size_t>(slope)];
+    bulk.point({s, row[static_cast<std::size_t>(v_bar)]});
+    surface.point({s, row[static_cast<std::size_t>(v_t0)]});
+    layer.point({s, row[static_cast<std::size_t>(h_s)] / row[static_cast<std::size_t>(h)]});
   }
-  // Rows missing v_t0 or h_s are dropped above; v_bar alone gets its own file.
-  DataFile bulk(out / "v_bar.dat");
-  bulk.next_block("measured");
-  for (const auto& row : measurements.rows) {
-    bulk.point({row[static_cast<std::size_t>(slope)], row[static_cast<std::size_t>(v_bar)]});
-  }
-  points.save();
-  bulk.save();
+  for (auto* data : {&bulk, &surface, &layer}) data->save();
 
   const double v_vib = job.spec().amplitude_mm() * 2.0 * std::numbers::pi * job.spec().frequency_hz();
   const double c = fit_value(result, "ndt_bulk", "c"), mu = fit_value(result, "ndt_bulk", "mu");
@@ -191,32 +192,39 @@ std::vector<std::string> plot_job(const proto::Reply& reply, const fs::path& out
     pngs.push_back((out / name).string());
     return out / name;
   };
-  script += header(add("v_bar_vs_slope.png"), "depth-averaged velocity, job " + std::to_string(job.id()), "slope |grad h|",
-                   "v_bar (mm/s)");
-  script += "plot " + quoted(bulk.path().string()) + " using 1:2 with points pt 7 title 'measured'";
-  if (std::isfinite(c) && std::isfinite(mu) && mu > 0) {
-    script += ", [0:" + number(0.98 * mu) + "] " + ndt(c) + " with lines lw 2 title 'NDT c=" + number(c) +
-              " mu=" + number(mu) + "'";
+  const bool have_mu = std::isfinite(mu) && mu > 0;
+  if (bulk.points() > 0) {
+    script += header(add("v_bar_vs_slope.png"), "depth-averaged velocity, job " + std::to_string(job.id()),
+                     "slope |grad h|", "v_bar (mm/s)");
+    script += "plot " + quoted(bulk.path().string()) + " using 1:2 with points pt 7 title 'measured'";
+    if (std::isfinite(c) && have_mu) {
+      script += ", [0:" + number(0.98 * mu) + "] " + ndt(c) + " with lines lw 2 title 'NDT c=" + number(c) +
+                " mu=" + number(mu) + "'";
+    }
+    script += "\n";
   }
-  script += "\n";
-  script += header(add("surface_velocity_vs_slope.png"), "surface velocity, job " + std::to_string(job.id()),
-                   "slope |grad h|", "v_t0 (mm/s)");
-  script += "plot " + quoted(points.path().string()) + " using 1:3 with points pt 7 title 'measured'";
-  if (std::isfinite(c0) && std::isfinite(mu) && mu > 0) {
-    script += ", [0:" + number(0.98 * mu) + "] " + ndt(c0) + " with lines lw 2 title 'NDT c0=" + number(c0) + "'";
+  if (surface.points() > 0) {
+    script += header(add("surface_velocity_vs_slope.png"), "surface velocity, job " + std::to_string(job.id()),
+                     "slope |grad h|", "v_t0 (mm/s)");
+    script += "plot " + quoted(surface.path().string()) + " using 1:2 with points pt 7 title 'measured'";
+    if (std::isfinite(c0) && have_mu) {
+      script += ", [0:" + number(0.98 * mu) + "] " + ndt(c0) + " with lines lw 2 title 'NDT c0=" + number(c0) + "'";
+    }
+    script += "\n";
   }
-  script += "\n";
-  script += header(add("h_s_over_h_vs_slope.png"), "fluidised layer, job " + std::to_string(job.id()),
-                   "slope |grad h|", "h_s / h");
-  script += "plot " + quoted(points.path().string()) + " using 1:4 with points pt 7 title 'measured'";
-  if (std::isfinite(a)) script += ", " + number(a) + "*x with lines lw 2 title 'a=" + number(a) + "'";
-  script += "\n";
+  if (layer.points() > 0) {
+    script += header(add("h_s_over_h_vs_slope.png"), "fluidised layer, job " + std::to_string(job.id()),
+                     "slope |grad h|", "h_s / h");
+    script += "plot " + quoted(layer.path().string()) + " using 1:2 with points pt 7 title 'measured'";
+    if (std::isfinite(a)) script += ", " + number(a) + "*x with lines lw 2 title 'a=" + number(a) + "'";
+    script += "\n";
+  }
 
   if (auto it = reply.files().find("velocity_profiles.csv"); it != reply.files().end()) {
     const Csv profiles = Csv::parse(it->second);
     const auto r = static_cast<std::size_t>(profiles.column("r_mm")), t = static_cast<std::size_t>(profiles.column("t_a_s"));
     const auto depth = static_cast<std::size_t>(profiles.column("depth_mm"));
-    const auto velocity = static_cast<std::size_t>(profiles.column("velocity_mm_s"));
+    const auto velocity = static_cast<std::size_t>(profiles.column({"v_mm_s", "velocity_mm_s"}));
     DataFile data(out / "velocity_profiles.dat");
     std::pair<double, double> current{std::nan(""), std::nan("")};
     for (const auto& row : profiles.rows) {
@@ -240,18 +248,27 @@ std::vector<std::string> plot_job(const proto::Reply& reply, const fs::path& out
   }
 
   if (auto it = reply.files().find("profiles.csv"); it != reply.files().end()) {
-    const Csv profiles = Csv::parse(it->second);
-    std::vector<double> radii;
-    for (std::size_t i = 1; i < profiles.names.size(); ++i) radii.push_back(std::strtod(profiles.names[i].c_str() + 2, nullptr));
+    std::istringstream in(it->second);
+    const auto lab = analysis::read_lab_profiles(in, "profiles.csv of job " + std::to_string(job.id()));
     DataFile data(out / "profiles.dat");
+    auto snapshot = [&](const std::string& title, const std::vector<double>& h) {
+      data.next_block(title);
+      for (std::size_t i = 0; i < h.size(); ++i) data.point({lab.series.grid.r(i), h[i]});
+    };
+    if (auto settled = reply.files().find("settled_profile.csv"); settled != reply.files().end()) {
+      std::istringstream settled_in(settled->second);
+      const auto before = analysis::read_lab_profiles(settled_in, "settled_profile.csv");
+      if (!before.series.h_mm.empty()) snapshot("settled", before.series.h_mm.front());
+    }
+    // Up to six frames spread over the run, first and last included.
     constexpr std::size_t kSnapshots = 6;
-    const std::size_t n = profiles.rows.size();
-    for (std::size_t k = 0; k < kSnapshots && n > 0; ++k) {
-      const std::size_t index = n == 1 ? 0 : k * (n - 1) / (kSnapshots - 1);
-      const auto& row = profiles.rows[index];
-      data.next_block(std::isfinite(row[0]) ? "t=" + number(row[0]) + " s" : "settled");
-      for (std::size_t i = 0; i < radii.size(); ++i) data.point({radii[i], row[i + 1]});
-      if (n < kSnapshots && index + 1 >= n) break;
+    const std::size_t frames = lab.series.t_s.size();
+    std::size_t previous = frames;
+    for (std::size_t k = 0; k < kSnapshots && frames > 0; ++k) {
+      const std::size_t frame = k * (frames - 1) / (kSnapshots - 1);
+      if (frame == previous) continue;
+      previous = frame;
+      snapshot("t=" + number(lab.series.t_s[frame]) + " s", lab.series.h_mm[frame]);
     }
     data.save();
     if (data.points() > 0) {
@@ -263,6 +280,9 @@ std::vector<std::string> plot_job(const proto::Reply& reply, const fs::path& out
       }
       script += "\n";
     }
+  }
+  if (pngs.empty()) {
+    throw std::runtime_error("job " + std::to_string(job.id()) + " stored nothing to plot (no measurements or profiles)");
   }
   const fs::path script_path = out / "plot.gp";
   std::ofstream(script_path) << script;

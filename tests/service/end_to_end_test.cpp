@@ -9,7 +9,9 @@
 namespace pileflow::testing {
 namespace {
 
-void end_to_end(const std::string& preset, const std::string& duration) {
+// plots: how many PNGs `plot ID` must draw (a very short 3D run has too few measurements
+// for the slope plots, but always has profiles).
+void end_to_end(const std::string& preset, const std::string& duration, std::size_t plots) {
   TempDir dir;
   Daemon daemon(dir);
   const auto submitted = daemon.client_json({"submit", "--preset", preset, "--set", "duration_s=" + duration});
@@ -50,7 +52,8 @@ void end_to_end(const std::string& preset, const std::string& duration) {
   for (const auto& png : plotted.json()["png"]) {
     EXPECT_GT(std::filesystem::file_size(png.get<std::string>()), 1000u) << png;
   }
-  EXPECT_EQ(plotted.json()["png"].size(), 5u);
+  EXPECT_GE(plotted.json()["png"].size(), plots);
+  EXPECT_TRUE(std::filesystem::exists(dir / "plots" / "profiles.png"));
   const auto table_plot = daemon.client({"plot", "--table", "--by", "restitution", "--value", "repose_slope", "--out",
                                          (dir / "table").string()});
   EXPECT_EQ(table_plot.exit_code, 0) << table_plot.err;
@@ -58,9 +61,9 @@ void end_to_end(const std::string& preset, const std::string& duration) {
   EXPECT_EQ(integrity_check(daemon.database()), "ok");
 }
 
-TEST(Service, EndToEnd2D) { end_to_end("small-2d", "0.3"); }
+TEST(Service, EndToEnd2D) { end_to_end("small-2d", "0.3", 5); }
 
-TEST(Service, EndToEnd3D) { end_to_end("small-3d", "0.05"); }
+TEST(Service, EndToEnd3D) { end_to_end("small-3d", "0.05", 1); }
 
 TEST(Service, IdenticalSpecAndSweepAndFairShare) {
   TempDir dir;
@@ -78,7 +81,7 @@ TEST(Service, IdenticalSpecAndSweepAndFairShare) {
     const auto job = daemon.client_json({"show", std::to_string(id.get<std::int64_t>())});
     const auto& spec = job["spec"];
     seen.insert(std::to_string(spec["restitution"].get<double>()) + "/" +
-                std::to_string(spec["amplitude_mm"].get<double>()) + "/" + std::to_string(spec["seed"].get<int>()));
+                std::to_string(spec["amplitude_mm"].get<double>()) + "/" + spec["seed"].dump());  // uint64 is a JSON string
     EXPECT_EQ(job["owner"], "alice");
   }
   EXPECT_EQ(seen.size(), 12u);
