@@ -122,7 +122,7 @@ void World::rebuild_neighbours() {
   const double skin = config_.skin;
   const int chunks = threads_;
   std::vector<std::vector<std::uint32_t>> chunk_first(chunks), chunk_second(chunks);
-#pragma omp parallel for schedule(static, 1) num_threads(threads_)
+#pragma omp parallel for schedule(static, 1) num_threads(threads_) if (parallel(n))
   for (int c = 0; c < chunks; ++c) {
     const std::size_t begin = n * static_cast<std::size_t>(c) / static_cast<std::size_t>(chunks);
     const std::size_t end = n * static_cast<std::size_t>(c + 1) / static_cast<std::size_t>(chunks);

@@ -127,7 +127,7 @@ FillReport fill_pile(World& world, const FillSpec& spec, Rng& rng) {
       for (std::size_t i = 0; i < n; ++i) order[fill[cell_of[i]]++] = static_cast<std::uint32_t>(i);
     }
     double worst = 0.0;
-#pragma omp parallel for schedule(static) num_threads(threads) reduction(max : worst)
+#pragma omp parallel for schedule(static) num_threads(threads) if (world.parallel(n)) reduction(max : worst)
     for (std::size_t i = 0; i < n; ++i) {
       Vec3 push{};
       const long cx = coord(x[i].x, -spec.radius, nx);
@@ -159,7 +159,7 @@ FillReport fill_pile(World& world, const FillSpec& spec, Rng& rng) {
     report.iterations = iteration + 1;
     report.max_overlap = worst;
     if (worst < spec.overlap_tolerance) break;
-#pragma omp parallel for schedule(static) num_threads(threads)
+#pragma omp parallel for schedule(static) num_threads(threads) if (world.parallel(n))
     for (std::size_t i = 0; i < n; ++i) {
       x[i] += shift[i];
       region.project(x[i], 0.5 * diameter[i]);

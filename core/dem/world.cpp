@@ -84,7 +84,7 @@ void World::kick(double half_dt) {
   const Vec3* t = grains_.torque.data();
   const double* inv_m = grains_.inverse_mass.data();
   const double* inv_i = grains_.inverse_inertia.data();
-#pragma omp parallel for schedule(static) num_threads(threads_)
+#pragma omp parallel for schedule(static) num_threads(threads_) if (parallel(n))
   for (std::size_t i = 0; i < n; ++i) {
     // Floor grains have zero inverse mass and inertia: their velocity is prescribed.
     if (inv_m[i] == 0.0) continue;
@@ -102,7 +102,7 @@ void World::drift_and_measure() {
   const double dt = config_.dt;
   double max_d2 = 0.0;
   bool finite = true;
-#pragma omp parallel for schedule(static) num_threads(threads_) reduction(max : max_d2) reduction(&& : finite)
+#pragma omp parallel for schedule(static) num_threads(threads_) if (parallel(n)) reduction(max : max_d2) reduction(&& : finite)
   for (std::size_t i = 0; i < n; ++i) {
     if (inv_m[i] == 0.0) continue;
     x[i] += dt * v[i];
@@ -153,7 +153,7 @@ void World::compute_forces(double history_dt) {
   double worst_overlap = 0.0;
 
   // Stage: contacts. Each pair on its own; history lives in spring[p].
-#pragma omp parallel for schedule(static) num_threads(threads_) reduction(max : worst_overlap)
+#pragma omp parallel for schedule(static) num_threads(threads_) if (parallel(pairs)) reduction(max : worst_overlap)
   for (std::size_t p = 0; p < pairs; ++p) {
     const std::uint32_t i = first[p], j = second[p];
     const Vec3 r_ij = x[i] - x[j];
@@ -187,7 +187,7 @@ void World::compute_forces(double history_dt) {
   Vec3* f = grains_.force.data();
   Vec3* t = grains_.torque.data();
   const double gravity = config_.gravity;
-#pragma omp parallel for schedule(static) num_threads(threads_)
+#pragma omp parallel for schedule(static) num_threads(threads_) if (parallel(n))
   for (std::size_t i = 0; i < n; ++i) {
     if (inv_m[i] == 0.0) continue;
     Vec3 force{0.0, 0.0, -gravity / inv_m[i]};

@@ -75,6 +75,10 @@ class World {
   std::uint64_t neighbour_rebuilds() const { return rebuilds_; }
   int threads() const { return threads_; }
   void set_threads(int threads) { threads_ = threads < 1 ? 1 : threads; }
+  // Loops over fewer items than this run on one thread: thread start-up and barriers cost
+  // more than they save on small scenes. The result is the same either way.
+  void set_parallel_minimum(std::size_t items) { parallel_minimum_ = items; }
+  bool parallel(std::size_t items) const { return threads_ > 1 && items >= parallel_minimum_; }
 
   Energies energies() const;
   double kinetic_energy_per_free_grain() const;
@@ -109,6 +113,7 @@ class World {
 
   WorldConfig config_;
   int threads_ = 1;
+  std::size_t parallel_minimum_ = 4096;
   Grains grains_;
   ContactList contacts_;
   std::vector<Vec3> reference_position_;  // positions at the last rebuild

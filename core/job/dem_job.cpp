@@ -202,7 +202,8 @@ JobState decode(const std::string& bytes, const std::string& hash, int threads) 
 }
 
 // Build (SPEC §5, §6.1): floor, random fill, relaxed; gravity on, floor still.
-JobState build(const proto::JobSpec& spec, int threads) {
+JobState build(const proto::JobSpec& spec, const RunOptions& options) {
+  const int threads = options.threads;
   const units::LabScale scale = scale_of(spec);
   const dem::DerivedContact contact =
       dem::derive_contact_law(spec.stiffness_kn(), spec.kt_over_kn(), spec.friction_mu(), spec.restitution());
@@ -221,6 +222,7 @@ JobState build(const proto::JobSpec& spec, int threads) {
 
   JobState s;
   s.world.emplace(config, threads);
+  s.world->set_parallel_minimum(options.parallel_minimum);
   dem::build_floor(*s.world, radius);
   dem::Rng rng(spec.seed());
   dem::FillSpec fill;
@@ -247,10 +249,11 @@ class Runner {
   DemRecord run() {
     if (options_.resume != nullptr) {
       state_ = decode(*options_.resume, hash_, options_.threads);
+      state_.world->set_parallel_minimum(options_.parallel_minimum);
       note("resumed", "resumed from checkpoint at t = " + std::to_string(lab_time(*state_.world, scale_)) + " s");
     } else {
       progress(0.0, "build");
-      state_ = build(spec_, options_.threads);
+      state_ = build(spec_, options_);
       note("built", std::to_string(state_.record.grains_initial) + " grains filled");
       state_.settle_start = state_.world->time();
     }

@@ -82,6 +82,7 @@ TEST_P(History, PileStateIsIdenticalForOneAndTwoThreadsAndAfterRestart) {
     const double radius = dim == 2 ? 20.0 : 7.0;
     cfg.removal_radius = radius;
     World w(cfg, threads);
+    w.set_parallel_minimum(0);  // thread even this small scene
     build_floor(w, radius);
     Rng rng(11);
     FillSpec fill;
@@ -97,6 +98,7 @@ TEST_P(History, PileStateIsIdenticalForOneAndTwoThreadsAndAfterRestart) {
   two.advance_to(5.0);
   EXPECT_EQ(one.state_hash(), two.state_hash());
   World restarted = deserialize_world(serialize_world(one), 2);
+  restarted.set_parallel_minimum(0);
   one.advance_to(10.0);
   restarted.advance_to(10.0);
   two.advance_to(10.0);

@@ -1,0 +1,238 @@
+#include "core/job/plan.h"
+
+#include <algorithm>
+#include <cmath>
+#include <cstdio>
+#include <limits>
+#include <map>
+#include <numbers>
+#include <sstream>
+#include <stdexcept>
+
+#include "core/dem/contact_law.h"
+#include "core/units/units.h"
+
+namespace pileflow::job {
+namespace {
+
+constexpr double nan = std::numeric_limits<double>::quiet_NaN();
+
+std::string short_number(double v) {
+  char buf[32];
+  std::snprintf(buf, sizeof buf, "%g", v);
+  return buf;
+}
+
+std::string label_of(const MeasuredFidelity& f) {
+  if (f.model == proto::MODEL_NDT) return "ndt " + std::to_string(f.cells) + " cells";
+  char kn[16];
+  std::snprintf(kn, sizeof kn, "%.0e", f.stiffness_kn);
+  std::string kn_text = kn;  // "1e+04" -> "1e4"
+  const auto plus = kn_text.find("e+0");
+  if (plus != std::string::npos) kn_text.replace(plus, 3, "e");
+  return "dem dt=t_col/" + short_number(f.dt_fraction) + " kn=" + kn_text;
+}
+
+std::vector<std::string> split_csv(const std::string& line) {
+  std::vector<std::string> cells;
+  std::stringstream in(line);
+  std::string cell;
+  while (std::getline(in, cell, ',')) cells.push_back(cell);
+  if (!line.empty() && line.back() == ',') cells.emplace_back();
+  return cells;
+}
+
+double csv_number(const std::string& text) {
+  if (text.empty() || text == "nan" || text == "NaN") return nan;
+  std::size_t used = 0;
+  const double v = std::stod(text, &used);
+  if (used != text.size()) throw std::invalid_argument("not a number: " + text);
+  return v;
+}
+
+}  // namespace
+
+// bench/speed_vs_error.csv as measured (bench/RESULTS.md, "Speed against error"); the
+// test PlanTable.BuiltInMatchesBenchmarkFile checks that the two agree.
+constexpr const char* kMeasuredTable = R"csv(
+label,model,dimension,dt_fraction,stiffness_kn,cells,ndt_dt_ms,initial,runs,grains,steps,settle_s,cpu_s,wall_s,h_l2_mean,h_l2_run,c,mu,c_err_mean,mu_err_mean,c_err_run,mu_err_run
+)csv";
+
+PlanModel default_plan_model() { return plan_model_from_csv(kMeasuredTable); }
+
+PlanQuantity plan_quantity_from_name(const std::string& name) {
+  if (name == "profile" || name == "h") return PlanQuantity::profile;
+  if (name == "c") return PlanQuantity::c;
+  if (name == "mu") return PlanQuantity::mu;
+  throw std::invalid_argument("quantity " + name + ": allowed profile, c, mu");
+}
+
+const char* to_string(PlanQuantity quantity) {
+  switch (quantity) {
+    case PlanQuantity::profile:
+      return "profile";
+    case PlanQuantity::c:
+      return "c";
+    case PlanQuantity::mu:
+      return "mu";
+  }
+  return "?";
+}
+
+double estimated_grains(const proto::JobSpec& spec) {
+  const double d = spec.grain_diameter_mm();
+  const double a = spec.min_diameter_ratio() * d;
+  const double R = spec.disk_radius_mm();
+  const double slope = spec.initial_slope();
+  if (spec.dimension() == 3) {
+    const double mean_d3 = (std::pow(d, 4) - std::pow(a, 4)) / (4.0 * (d - a));  // E[D^3], D ~ U[a, d]
+    const double grain_volume = std::numbers::pi * mean_d3 / 6.0;
+    const double cone_volume = std::numbers::pi * R * R * R * slope / 3.0;
+    return spec.fill_fraction() * cone_volume / grain_volume;
+  }
+  const double mean_d2 = (d * d * d - a * a * a) / (3.0 * (d - a));  // E[D^2]
+  const double grain_area = std::numbers::pi * mean_d2 / 4.0;
+  const double triangle_area = R * R * slope;  // both flanks
+  return spec.fill_fraction() * triangle_area / grain_area;
+}
+
+double dem_time_step_s(const proto::JobSpec& spec) {
+  const auto contact =
+      dem::derive_contact_law(spec.stiffness_kn(), spec.kt_over_kn(), spec.friction_mu(), spec.restitution());
+  const units::LabScale scale{spec.grain_diameter_mm(), spec.grain_mass_g(), spec.gravity_mm_s2()};
+  return scale.time_to_lab(contact.collision_time) / spec.dt_fraction();
+}
+
+double dem_steps(const proto::JobSpec& spec, double settle_s) {
+  return (settle_s + spec.ramp_s() + spec.duration_s()) / dem_time_step_s(spec);
+}
+
+double ndt_steps(const proto::JobSpec& spec) {
+  constexpr double solver_step_s = 5e-3;  // ndt::Problem::max_time_step_s
+  const double interval = 1.0 / spec.sample_rate_hz();
+  const double intervals = std::floor(spec.duration_s() * spec.sample_rate_hz() + 1e-9);
+  const double substeps = std::ceil(interval / solver_step_s - 1e-9);
+  return intervals * substeps;
+}
+
+PlanModel plan_model_from_csv(const std::string& csv) {
+  std::stringstream in(csv);
+  std::string line;
+  std::map<std::string, std::size_t> column;
+  PlanModel model;
+  double dem_work[2] = {0, 0}, dem_cpu[2] = {0, 0}, ndt_work = 0, ndt_cpu = 0;
+  double settle_sum = 0, settle_runs = 0;
+  std::size_t line_number = 0;
+  while (std::getline(in, line)) {
+    ++line_number;
+    if (line.empty() || line[0] == '#') continue;
+    const auto cells = split_csv(line);
+    if (column.empty()) {
+      for (std::size_t i = 0; i < cells.size(); ++i) column[cells[i]] = i;
+      for (const char* needed : {"model", "dimension", "dt_fraction", "stiffness_kn", "cells", "ndt_dt_ms", "runs",
+                                 "grains", "steps", "settle_s", "cpu_s", "h_l2_run", "c_err_run", "mu_err_run"}) {
+        if (!column.count(needed)) {
+          throw std::invalid_argument("speed_vs_error csv line " + std::to_string(line_number) + ": no column " +
+                                      needed);
+        }
+      }
+      continue;
+    }
+    try {
+      auto get = [&](const char* name) {
+        const std::size_t i = column.at(name);
+        if (i >= cells.size()) throw std::invalid_argument(std::string("missing ") + name);
+        return cells[i];
+      };
+      MeasuredFidelity f;
+      const std::string model_name = get("model");
+      if (model_name != "dem" && model_name != "ndt") throw std::invalid_argument("model " + model_name);
+      f.model = model_name == "dem" ? proto::MODEL_DEM : proto::MODEL_NDT;
+      f.dimension = static_cast<std::uint32_t>(csv_number(get("dimension")));
+      if (f.dimension != 2 && f.dimension != 3) throw std::invalid_argument("dimension " + get("dimension"));
+      const double runs = csv_number(get("runs"));
+      const double work = csv_number(get("grains")) * csv_number(get("steps"));
+      const double cpu = csv_number(get("cpu_s"));
+      f.profile_error = csv_number(get("h_l2_run"));
+      f.c_error = csv_number(get("c_err_run"));
+      f.mu_error = csv_number(get("mu_err_run"));
+      if (f.model == proto::MODEL_DEM) {
+        f.dt_fraction = csv_number(get("dt_fraction"));
+        f.stiffness_kn = csv_number(get("stiffness_kn"));
+        dem_work[f.dimension - 2] += runs * work;
+        dem_cpu[f.dimension - 2] += runs * cpu;
+        settle_sum += runs * csv_number(get("settle_s"));
+        settle_runs += runs;
+      } else {
+        // Only the solver's own step (5 ms) is a fidelity a JobSpec can ask for.
+        if (std::abs(csv_number(get("ndt_dt_ms")) - 5.0) > 1e-9) continue;
+        f.cells = static_cast<std::uint32_t>(csv_number(get("cells")));
+        ndt_work += runs * csv_number(get("cells")) * csv_number(get("steps"));
+        ndt_cpu += runs * cpu;
+      }
+      model.fidelities.push_back(f);
+    } catch (const std::exception& e) {
+      throw std::invalid_argument("speed_vs_error csv line " + std::to_string(line_number) + ": " + e.what());
+    }
+  }
+  model.rates.dem_grain_steps_per_s_2d = dem_cpu[0] > 0 ? dem_work[0] / dem_cpu[0] : nan;
+  model.rates.dem_grain_steps_per_s_3d = dem_cpu[1] > 0 ? dem_work[1] / dem_cpu[1] : nan;
+  model.rates.ndt_cell_steps_per_s = ndt_cpu > 0 ? ndt_work / ndt_cpu : nan;
+  model.rates.dem_settle_s = settle_runs > 0 ? settle_sum / settle_runs : 0.0;
+  return model;
+}
+
+Plan make_plan(const proto::JobSpec& spec, PlanQuantity quantity, double tolerance, const PlanModel& model) {
+  Plan plan;
+  plan.quantity = quantity;
+  plan.tolerance = tolerance;
+  for (const MeasuredFidelity& f : model.fidelities) {
+    if (f.dimension != spec.dimension()) continue;
+    FidelityEstimate e;
+    e.fidelity = f;
+    e.label = label_of(f);
+    e.spec = spec;
+    e.spec.set_model(f.model);
+    if (f.model == proto::MODEL_DEM) {
+      e.spec.set_dt_fraction(f.dt_fraction);
+      e.spec.set_stiffness_kn(f.stiffness_kn);
+      const double settle_s = std::min(model.rates.dem_settle_s, spec.settle_max_s());
+      e.work = estimated_grains(e.spec) * dem_steps(e.spec, settle_s);
+      e.wall_s = e.work / (f.dimension == 3 ? model.rates.dem_grain_steps_per_s_3d
+                                             : model.rates.dem_grain_steps_per_s_2d);
+    } else {
+      e.spec.set_ndt_cells(f.cells);
+      e.work = static_cast<double>(f.cells) * ndt_steps(e.spec);
+      e.wall_s = e.work / model.rates.ndt_cell_steps_per_s;
+      e.note = "needs c and mu (--calibrated-from a DEM job)";
+    }
+    switch (quantity) {
+      case PlanQuantity::profile:
+        e.error = f.profile_error;
+        break;
+      case PlanQuantity::c:
+        e.error = f.c_error;
+        break;
+      case PlanQuantity::mu:
+        e.error = f.mu_error;
+        break;
+    }
+    if (f.model == proto::MODEL_NDT && quantity != PlanQuantity::profile) {
+      e.applicable = false;
+      e.note = std::string("takes ") + to_string(quantity) + " as an input; cannot measure it";
+    }
+    if (e.applicable && !std::isfinite(e.error)) {
+      e.applicable = false;
+      e.note = "error not measured";
+    }
+    plan.estimates.push_back(e);
+  }
+  for (std::size_t i = 0; i < plan.estimates.size(); ++i) {
+    const FidelityEstimate& e = plan.estimates[i];
+    if (!e.applicable || !(e.error <= tolerance) || !std::isfinite(e.wall_s)) continue;
+    if (!plan.choice || e.wall_s < plan.estimates[*plan.choice].wall_s) plan.choice = i;
+  }
+  return plan;
+}
+
+}  // namespace pileflow::job

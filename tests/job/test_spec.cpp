@@ -1,0 +1,86 @@
+// JobSpec presets, the --set parser and the one validation function.
+#include <gtest/gtest.h>
+
+#include "core/job/spec.h"
+
+namespace pileflow::job {
+namespace {
+
+std::string refusal(const proto::JobSpec& spec) {
+  try {
+    validate(spec);
+  } catch (const SpecError& e) {
+    return e.what();
+  }
+  return "";
+}
+
+TEST(Spec, PresetsAreCompleteAndValid) {
+  for (const auto& name : preset_names()) {
+    SCOPED_TRACE(name);
+    EXPECT_NO_THROW(validate(preset(name)));
+  }
+  EXPECT_THROW(preset("paper-4d"), SpecError);
+}
+
+TEST(Spec, SetParsesByFieldNameInLabUnits) {
+  proto::JobSpec s = preset("small-2d");
+  apply_assignment(s, "amplitude_mm=0.06");
+  apply_assignment(s, "seed=42");
+  apply_assignment(s, "model=ndt");
+  apply_assignment(s, "analysis_r_mm=2,4,6");
+  EXPECT_DOUBLE_EQ(s.amplitude_mm(), 0.06);
+  EXPECT_EQ(s.seed(), 42U);
+  EXPECT_EQ(s.model(), proto::MODEL_NDT);
+  ASSERT_EQ(s.analysis_r_mm_size(), 3);
+  EXPECT_DOUBLE_EQ(s.analysis_r_mm(2), 6.0);
+}
+
+TEST(Spec, BadKeysAndValuesNameTheField) {
+  proto::JobSpec s = preset("small-2d");
+  try {
+    apply_assignment(s, "amplitude=1");
+    FAIL();
+  } catch (const SpecError& e) {
+    EXPECT_NE(std::string(e.what()).find("amplitude_mm"), std::string::npos) << "lists the allowed keys";
+  }
+  EXPECT_THROW(apply_assignment(s, "seed=-3"), SpecError);
+  EXPECT_THROW(apply_assignment(s, "restitution=high"), SpecError);
+  EXPECT_THROW(apply_assignment(s, "restitution"), SpecError);
+}
+
+TEST(Spec, EveryRangeIsEnforcedWithFieldValueAndRange) {
+  struct Bad { const char* key; const char* value; };
+  const Bad cases[] = {
+      {"dimension", "4"},        {"restitution", "0"},     {"restitution", "1.5"},
+      {"dt_fraction", "5"},      {"stiffness_kn", "1"},    {"friction_mu", "-0.1"},
+      {"kt_over_kn", "2"},       {"disk_radius_mm", "1"},  {"fill_fraction", "0.95"},
+      {"duration_s", "-1"},      {"sample_rate_hz", "0"},  {"flux_window_s", "0"},
+      {"analysis_r_mm", "50"},   {"amplitude_mm", "100"},  {"grain_diameter_mm", "0"},
+  };
+  for (const Bad& c : cases) {
+    proto::JobSpec s = preset("small-2d");
+    apply_assignment(s, std::string(c.key) + "=" + c.value);
+    const std::string message = refusal(s);
+    SCOPED_TRACE(c.key);
+    EXPECT_NE(message.find(c.key), std::string::npos) << message;
+    EXPECT_NE(message.find("allowed"), std::string::npos) << message;
+  }
+  // SPEC §3: a step coarser than t_col/10 is refused, t_col/10 itself is allowed.
+  proto::JobSpec s = preset("small-2d");
+  s.set_dt_fraction(10.0);
+  EXPECT_EQ(refusal(s), "");
+}
+
+TEST(Spec, HashIgnoresExecutionFieldsOnly) {
+  proto::JobSpec a = preset("small-2d");
+  proto::JobSpec b = a;
+  b.set_checkpoint_every_s(5.0);
+  b.set_preset("renamed");
+  EXPECT_EQ(spec_hash(a), spec_hash(b));
+  b.set_seed(a.seed() + 1);
+  EXPECT_NE(spec_hash(a), spec_hash(b));
+}
+
+}  // namespace
+}  // namespace pileflow::job
