@@ -119,7 +119,7 @@ proto::JobSpec spec_from_options(const std::string& preset, const std::string& s
                                  const std::vector<std::string>& assignments) {
   if (preset.empty() && spec_file.empty()) {
     std::string names;
-    for (const auto& name : job::preset_names()) names += (names.empty() ? "" : ", ") + name;
+    for (const auto& name : job::preset_names()) names += std::string(names.empty() ? "" : ", ") + name;
     throw std::invalid_argument("give --preset NAME (" + names + ") or --spec FILE");
   }
   proto::JobSpec spec = preset.empty() ? proto::JobSpec() : job::preset(preset);

@@ -240,7 +240,7 @@ std::vector<std::string> plot_job(const proto::Reply& reply, const fs::path& out
                        "outward velocity (mm/s)", "depth below the surface (mm)");
       script += "set yrange [*:*] reverse\nplot ";
       for (std::size_t i = 0; i < data.titles().size(); ++i) {
-        script += (i ? ", " : "") + quoted(data.path().string()) + " index " + std::to_string(i) +
+        script += std::string(i ? ", " : "") + quoted(data.path().string()) + " index " + std::to_string(i) +
                   " using 1:2 with linespoints title " + quoted(data.titles()[i]);
       }
       script += "\nset yrange [*:*] noreverse\n";
@@ -275,7 +275,7 @@ std::vector<std::string> plot_job(const proto::Reply& reply, const fs::path& out
       script += header(add("profiles.png"), "surface profiles, job " + std::to_string(job.id()), "r (mm)", "h (mm)");
       script += "set key top right\nplot ";
       for (std::size_t i = 0; i < data.titles().size(); ++i) {
-        script += (i ? ", " : "") + quoted(data.path().string()) + " index " + std::to_string(i) +
+        script += std::string(i ? ", " : "") + quoted(data.path().string()) + " index " + std::to_string(i) +
                   " using 1:2 with lines lw 2 title " + quoted(data.titles()[i]);
       }
       script += "\n";

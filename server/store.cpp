@@ -425,7 +425,7 @@ std::string Store::integrity_check() {
   std::lock_guard lock(mutex_);
   auto check = db_.prepare("PRAGMA integrity_check");
   std::string report;
-  while (check.step()) report += (report.empty() ? "" : "\n") + check.column_text(0);
+  while (check.step()) report += std::string(report.empty() ? "" : "\n") + check.column_text(0);
   return report;
 }
 

@@ -41,14 +41,14 @@ std::string spec_field_text(const proto::JobSpec& spec, const std::string& name)
   const FieldDescriptor* field = descriptor->FindFieldByName(name);
   if (field == nullptr) {
     std::string allowed;
-    for (int i = 0; i < descriptor->field_count(); ++i) allowed += (i ? ", " : "") + descriptor->field(i)->name();
+    for (int i = 0; i < descriptor->field_count(); ++i) allowed += std::string(i ? ", " : "") + descriptor->field(i)->name();
     throw RequestError(proto::BAD_REQUEST, "table --by " + name + ": not a spec field; allowed: " + allowed);
   }
   const auto* reflection = spec.GetReflection();
   if (field->is_repeated()) {
     std::string text;
     for (int i = 0; i < reflection->FieldSize(spec, field); ++i) {
-      text += (i ? "," : "") + number_text(reflection->GetRepeatedDouble(spec, field, i));
+      text += std::string(i ? "," : "") + number_text(reflection->GetRepeatedDouble(spec, field, i));
     }
     return text;
   }

@@ -73,6 +73,16 @@ TEST(Service, JobResumesAfterKill9AndAfterSigterm) {
 TEST(Service, FailedJobKeepsTheDaemonServing) {
   TempDir dir;
   Daemon daemon(dir);
+  // Shaken far too hard (10 mm at 20 kHz) a tiny pile blows up; the core's message names
+  // the step, the grain and the quantity.
+  const std::int64_t blown = daemon.client_json({"submit", "--preset", "small-2d", "--set", "amplitude_mm=10", "--set",
+                                                 "frequency_hz=20000", "--set", "ramp_s=0.001", "--set",
+                                                 "disk_radius_mm=3", "--set", "slope_half_window_mm=1"})["id"];
+  const auto blew_up = wait_for_job(daemon, blown, std::chrono::seconds(120));
+  EXPECT_EQ(blew_up["state"], "failed");
+  EXPECT_NE(blew_up["error"].get<std::string>().find("blew up"), std::string::npos) << blew_up["error"];
+  EXPECT_EQ(daemon.client({"wait", std::to_string(blown)}).exit_code, 3);
+
   // ndt_initial = job:<id> needs that job's stored profile; a job that does not exist
   // fails inside the run, with its message, and the daemon carries on.
   const std::int64_t id = daemon.client_json({"submit", "--preset", "small-2d", "--set", "model=ndt", "--set", "ndt_c=0.1",
