@@ -7,10 +7,12 @@
 #include <filesystem>
 #include <fstream>
 #include <iostream>
+#include <optional>
 #include <sstream>
 
 #include <google/protobuf/util/json_util.h>
 
+#include "client/calibration.h"
 #include "client/command.h"
 #include "client/progress_bar.h"
 #include "core/dem/blowup.h"
@@ -35,6 +37,8 @@ struct RunArgs {
   double checkpoint_every_s = 0.0;
   int threads = 1;
   bool json = false;
+  std::string calibrated_from;  // a DEM job's --out directory or daemon job id
+  std::string endpoint;
 };
 
 std::string read_file(const std::string& path) {
@@ -107,7 +111,19 @@ int run_scene_command(const RunArgs& args) {
 }
 
 int run_job_command(const RunArgs& args) {
-  const proto::JobSpec spec = build_spec(args);
+  proto::JobSpec spec = build_spec(args);
+  std::optional<Calibration> calibration;
+  if (!args.calibrated_from.empty()) {
+    for (const auto& a : args.assignments) {
+      if (a.rfind("ndt_c=", 0) == 0 || a.rfind("ndt_mu=", 0) == 0) {
+        throw std::invalid_argument("--calibrated-from gives ndt_c and ndt_mu; do not --set them too");
+      }
+    }
+    ConnectionOptions connection;
+    connection.endpoint = args.endpoint;
+    calibration = load_calibration(args.calibrated_from, connection);
+    apply_calibration(*calibration, spec);
+  }
   job::validate(spec);
   job::Hooks hooks;
   const bool show_progress = !args.json && isatty(STDERR_FILENO);
@@ -122,12 +138,23 @@ int run_job_command(const RunArgs& args) {
   std::string resume;
   job::RunOptions options;
   options.threads = args.threads;
+  if (calibration && spec.ndt_initial().rfind("job:", 0) == 0) {
+    if (!calibration->settled_profile) {
+      throw std::invalid_argument("ndt_initial = " + spec.ndt_initial() + ": " + calibration->source +
+                                  " has no settled_profile.csv");
+    }
+    options.initial_profile = &*calibration->settled_profile;
+  }
   if (!args.resume_file.empty()) {
     resume = read_file(args.resume_file);
     options.resume = &resume;
   }
   job::Output out = job::run(spec, hooks, options);
   if (show_progress) bar.finish();
+  if (calibration) {
+    out.summary["calibrated_from"] = {{"source", calibration->source}, {"fit", calibration->fit},
+                                      {"c", calibration->c}, {"mu", calibration->mu}};
+  }
   write_outputs(args.out_dir, out.files);
   if (!args.out_dir.empty()) {
     server::write_file_atomically(fs::path(args.out_dir) / "summary.json", out.summary.dump(2) + "\n");
@@ -135,6 +162,10 @@ int run_job_command(const RunArgs& args) {
   if (args.json) {
     std::cout << out.summary.dump() << "\n";
   } else {
+    if (calibration) {
+      std::printf("calibrated from %s (%s fit): c = %.5g, mu = %.5g\n", calibration->source.c_str(),
+                  calibration->fit.c_str(), calibration->c, calibration->mu);
+    }
     print_human(out.summary);
     if (!args.out_dir.empty()) std::printf("outputs in %s\n", args.out_dir.c_str());
   }
@@ -155,6 +186,10 @@ const RegisterCommand kRun([](CLI::App& app, int& exit_code) {
   cmd->add_option("--checkpoint-every", args->checkpoint_every_s, "wall seconds between checkpoints");
   cmd->add_option("--resume", args->resume_file, "resume from a checkpoint file");
   cmd->add_flag("--json", args->json, "print one JSON object");
+  cmd->add_option("--calibrated-from", args->calibrated_from,
+                  "model=ndt with c and mu from a finished DEM job: its --out DIR, or a pileflowd job id "
+                  "(with ndt_initial=job:..., that job's settled profile is the initial pile)");
+  cmd->add_option("--endpoint", args->endpoint, "pileflowd endpoint for --calibrated-from ID");
   cmd->callback([args, &exit_code] {
     try {
       exit_code = args->scene.empty() ? run_job_command(*args) : run_scene_command(*args);
