@@ -1,0 +1,456 @@
+// Throughput of the DEM core against LAMMPS on the same scenes (issue 2, "Speed"; results
+// and the command in bench/RESULTS.md).
+//
+// Scenes (core units d = m = g = 1):
+//   2d  the paper-2d pile: R = 80 d triangle at phi_init 0.75 on a row of floor grains;
+//   3d  a cone of R = 32 d at phi_init 0.55 on a hexagonal floor (>= 3e4 grains).
+// Each pile is filled (fill_pile), collapses under gravity with the floor still for
+// --warmup steps, and is then handed over to both codes: the same grains (ids, diameters,
+// masses), positions, velocities and spins, no tangential history in either, the floor
+// then vibrating at the reference condition A = 0.04 mm, f = 200 Hz (A = 0.08 d,
+// f = 200 sqrt(d/g) with d = 0.5 mm, g = 9800 mm/s^2) from phase 0, full amplitude.
+// Contact law of SPEC §3 with k_n = 1e4, k_t/k_n = 2/7, mu = 0.8, e = 0.8 (eta_n from
+// derive_contact_law), dt = t_col/20, skin 0.3 d + 2 A in both codes.
+//
+// LAMMPS side: pair_style granular, "hooke k_n eta_n damping velocity" (F_n = k_n delta -
+// eta_n v_n, eta_n the same constant for every pair, not scaled by the effective mass),
+// "tangential linear_history k_t 0 mu" (no tangential damping), no rolling or twisting
+// resistance; fix nve/sphere on the free grains (with "disc" in 2D, I = m r^2 / 2 as ours);
+// floor grains moved by fix move wiggle and excluded from integration; fix gravity -z
+// (-y in 2D: LAMMPS 2D is the x-y plane, our x-z plane maps to it). Per-atom density is
+// chosen so that LAMMPS' mass density * 4/3 pi r^3 equals our mass (d^2 in 2D, d^3 in 3D).
+//
+// Both codes run the same number of steps with 1 and with 2 threads (ours: World threads;
+// LAMMPS: MPI ranks, the Debian build has no OPENMP package). Ours is timed around the
+// stepping (the first force evaluation excluded), LAMMPS by its own "Loop time" (setup
+// excluded). grain-steps/s = (all grains, floor included, at the start) * steps / seconds.
+// The runs are interleaved (ours 1, LAMMPS 1, ours 2, LAMMPS 2) so that both see the same
+// machine load.
+//
+//   build-bench/bench_dem_vs_lammps [--scene 2d|3d|both] [--steps N2D] [--steps-3d N3D] [--warmup N]
+//       [--threads 1,2] [--lmp PATH] [--mpirun CMD] [--workdir DIR] [--repeat N]
+#include <sys/resource.h>
+#include <unistd.h>
+
+#include <algorithm>
+#include <chrono>
+#include <cmath>
+#include <cstdio>
+#include <cstdlib>
+#include <filesystem>
+#include <fstream>
+#include <iostream>
+#include <limits>
+#include <numbers>
+#include <optional>
+#include <regex>
+#include <sstream>
+#include <string>
+#include <vector>
+
+#include "core/dem/contact_law.h"
+#include "core/dem/pile.h"
+#include "core/dem/rng.h"
+#include "core/dem/world.h"
+
+namespace {
+
+using pileflow::dem::GrainKind;
+using pileflow::dem::Vec3;
+using pileflow::dem::World;
+using pileflow::dem::WorldConfig;
+using Clock = std::chrono::steady_clock;
+
+constexpr double kPi = std::numbers::pi;
+
+struct Options {
+  std::string scene = "both";
+  std::uint64_t steps = 20000;     // 2D scene
+  std::uint64_t steps_3d = 5000;   // 3D scene
+  std::uint64_t warmup = 2000;
+  std::vector<int> threads = {1, 2};
+  std::string lmp = "lmp";
+  std::string mpirun;  // default: "mpirun -np N" (with --allow-run-as-root as root)
+  std::string workdir;
+  int repeat = 1;
+};
+
+struct SceneDef {
+  std::string name;
+  int dimension;
+  double radius;
+  double packing_fraction;
+};
+
+// Reference vibration in core units (SPEC §1, §5): d = 0.5 mm, g = 9800 mm/s^2.
+constexpr double kDiameterMm = 0.5, kGravityMmS2 = 9800.0;
+double time_unit_s() { return std::sqrt(kDiameterMm / kGravityMmS2); }
+double amplitude_core() { return 0.04 / kDiameterMm; }
+double angular_frequency_core() { return 2.0 * kPi * 200.0 * time_unit_s(); }
+
+WorldConfig scene_config(int dimension, double radius) {
+  const auto contact = pileflow::dem::derive_contact_law(1e4, 2.0 / 7.0, 0.8, 0.8);
+  WorldConfig config;
+  config.dimension = dimension;
+  config.law = contact.law;
+  config.dt = contact.collision_time / 20.0;
+  config.gravity = 1.0;
+  config.removal_radius = radius;
+  config.skin = 0.3 + 2.0 * amplitude_core();
+  return config;  // floor still
+}
+
+// The handed-over state: grains in the order both codes receive them.
+struct Snapshot {
+  int dimension = 3;
+  WorldConfig config;  // with the vibration switched on from phase 0 at t = 0
+  std::vector<Vec3> position, velocity, spin;
+  std::vector<double> diameter;
+  std::vector<GrainKind> kind;
+  std::size_t free_count() const {
+    return static_cast<std::size_t>(std::count(kind.begin(), kind.end(), GrainKind::free));
+  }
+};
+
+Snapshot make_snapshot(const SceneDef& scene, std::uint64_t warmup_steps) {
+  const WorldConfig config = scene_config(scene.dimension, scene.radius);
+  World world(config, 2);
+  pileflow::dem::build_floor(world, scene.radius);
+  pileflow::dem::Rng rng(1);
+  pileflow::dem::FillSpec fill;
+  fill.radius = scene.radius;
+  fill.slope = 0.6;
+  fill.packing_fraction = scene.packing_fraction;
+  const auto report = pileflow::dem::fill_pile(world, fill, rng);
+  std::printf("# %s: filled %zu grains at phi %.3f (max overlap %.2e after %d iterations)\n",
+              scene.name.c_str(), report.grains, report.packing_fraction, report.max_overlap,
+              report.iterations);
+  for (std::uint64_t s = 0; s < warmup_steps; ++s) world.step();
+  const auto& g = world.grains();
+  Snapshot snap;
+  snap.dimension = scene.dimension;
+  snap.config = config;
+  snap.config.floor.amplitude = amplitude_core();
+  snap.config.floor.angular_frequency = angular_frequency_core();
+  snap.config.floor.ramp_start = -std::numeric_limits<double>::infinity();
+  snap.config.floor.ramp_duration = 0.0;  // full amplitude from t = 0
+  snap.config.floor.phase_origin = 0.0;
+  for (std::size_t i = 0; i < g.size(); ++i) {
+    snap.position.push_back(g.position[i]);
+    snap.velocity.push_back(g.velocity[i]);
+    snap.spin.push_back(g.spin[i]);
+    snap.diameter.push_back(g.diameter[i]);
+    snap.kind.push_back(g.kind[i]);
+  }
+  std::printf("# %s: after %llu warm-up steps (floor still): %zu free + %zu floor grains, "
+              "kinetic energy per free grain %.3e\n",
+              scene.name.c_str(), static_cast<unsigned long long>(warmup_steps), snap.free_count(),
+              snap.kind.size() - snap.free_count(), world.kinetic_energy_per_free_grain());
+  return snap;
+}
+
+World world_from(const Snapshot& snap, int threads) {
+  World world(snap.config, threads);
+  for (std::size_t i = 0; i < snap.position.size(); ++i) {
+    const bool floor = snap.kind[i] == GrainKind::floor;
+    // Floor grains rest at their base height; the floor motion places them (z_b(0) = 0).
+    world.add_grain(snap.position[i], floor ? Vec3{} : snap.velocity[i], floor ? Vec3{} : snap.spin[i],
+                    snap.diameter[i], snap.kind[i]);
+  }
+  return world;
+}
+
+struct Measurement {
+  double seconds = 0.0;
+  std::uint64_t steps = 0;
+  std::size_t grains = 0;  // at the start, floor included
+  std::size_t grains_end = 0;
+  double kinetic = 0.0, rotational = 0.0, mean_height = 0.0;  // free grains, at the end
+  std::string state_hash;
+  double rate() const { return static_cast<double>(grains) * static_cast<double>(steps) / seconds; }
+};
+
+Measurement run_ours(const Snapshot& snap, std::uint64_t steps, int threads) {
+  World world = world_from(snap, threads);
+  world.prepare();
+  Measurement m;
+  m.grains = world.grains().size();
+  m.steps = steps;
+  const auto start = Clock::now();
+  for (std::uint64_t s = 0; s < steps; ++s) world.step();
+  m.seconds = std::chrono::duration<double>(Clock::now() - start).count();
+  const auto e = world.energies();
+  m.kinetic = e.kinetic;
+  m.rotational = e.rotational;
+  const auto& g = world.grains();
+  // Centre of mass height, as LAMMPS' xcm().
+  double mz = 0.0, mass = 0.0;
+  for (std::size_t i = 0; i < g.size(); ++i) {
+    if (g.kind[i] != GrainKind::free) continue;
+    mz += g.position[i].z / g.inverse_mass[i];
+    mass += 1.0 / g.inverse_mass[i];
+  }
+  m.mean_height = mass > 0.0 ? mz / mass : 0.0;
+  m.grains_end = g.size();
+  m.state_hash = world.state_hash();
+  return m;
+}
+
+// --- LAMMPS ----------------------------------------------------------------------------
+
+std::string num(double v) {
+  char buf[40];
+  std::snprintf(buf, sizeof buf, "%.17g", v);
+  return buf;
+}
+
+// Our (x, y, z) in LAMMPS coordinates: 3D unchanged; 2D (x, z) -> (X, Y), out of plane Z = -y
+// so that the frame stays right-handed (spin about our y is spin -w_y about Z).
+Vec3 to_lammps(const Vec3& v, int dimension) {
+  return dimension == 2 ? Vec3{v.x, v.z, -v.y} : v;
+}
+
+void write_lammps_data(const Snapshot& snap, const std::filesystem::path& file) {
+  const int dim = snap.dimension;
+  double lo[3] = {1e300, 1e300, 1e300}, hi[3] = {-1e300, -1e300, -1e300};
+  for (const auto& p : snap.position) {
+    const Vec3 q = to_lammps(p, dim);
+    const double c[3] = {q.x, q.y, q.z};
+    for (int k = 0; k < 3; ++k) {
+      lo[k] = std::min(lo[k], c[k]);
+      hi[k] = std::max(hi[k], c[k]);
+    }
+  }
+  // Shrink-wrapped sides get a margin; the side below the floor is fixed at 3 d under the
+  // floor's centres so that grains which fell off the disk are deleted there (ours removes
+  // them at the next neighbour rebuild once they are below the floor top beyond R).
+  const int vertical = dim == 2 ? 1 : 2;
+  std::ofstream out(file);
+  out << "pileflow scene exported for LAMMPS (core units d = m = g = 1)\n\n";
+  out << snap.position.size() << " atoms\n2 atom types\n\n";
+  const char* names[3] = {"x", "y", "z"};
+  for (int k = 0; k < 3; ++k) {
+    double a = lo[k] - 2.0, b = hi[k] + 2.0;
+    if (k == vertical) a = -0.5 - 3.0;
+    if (dim == 2 && k == 2) {
+      a = -0.5;
+      b = 0.5;
+    }
+    out << num(a) << ' ' << num(b) << ' ' << names[k] << "lo " << names[k] << "hi\n";
+  }
+  out << "\nAtoms # sphere\n\n";
+  for (std::size_t i = 0; i < snap.position.size(); ++i) {
+    const double d = snap.diameter[i];
+    const double r = 0.5 * d;
+    // Our mass (SPEC §2); LAMMPS sets rmass = density * 4/3 pi r^3 in 2D and 3D alike.
+    const double mass = dim == 2 ? d * d : d * d * d;
+    const double density = mass / (4.0 * kPi / 3.0 * r * r * r);
+    const Vec3 q = to_lammps(snap.position[i], dim);
+    out << i + 1 << ' ' << (snap.kind[i] == GrainKind::floor ? 2 : 1) << ' ' << num(d) << ' ' << num(density)
+        << ' ' << num(q.x) << ' ' << num(q.y) << ' ' << num(q.z) << '\n';
+  }
+  out << "\nVelocities\n\n";
+  const double floor_speed = snap.config.floor.amplitude * snap.config.floor.angular_frequency;
+  for (std::size_t i = 0; i < snap.position.size(); ++i) {
+    const bool floor = snap.kind[i] == GrainKind::floor;
+    // Floor grains start with the floor velocity dz_b/dt(0) = A omega, as ours.
+    const Vec3 v = to_lammps(floor ? Vec3{0.0, 0.0, floor_speed} : snap.velocity[i], dim);
+    const Vec3 w = to_lammps(floor ? Vec3{} : snap.spin[i], dim);
+    out << i + 1 << ' ' << num(v.x) << ' ' << num(v.y) << ' ' << num(v.z) << ' ' << num(w.x) << ' '
+        << num(w.y) << ' ' << num(w.z) << '\n';
+  }
+}
+
+void write_lammps_input(const Snapshot& snap, std::uint64_t steps, const std::filesystem::path& file) {
+  const int dim = snap.dimension;
+  const auto& c = snap.config;
+  const double period = 2.0 * kPi / c.floor.angular_frequency;
+  std::ofstream in(file);
+  in << "# generated by bench_dem_vs_lammps: the same scene as the pileflow run\n";
+  in << "units lj\natom_style sphere\ndimension " << dim << "\n";
+  in << (dim == 2 ? "boundary m fm p\n" : "boundary m m fm\n");
+  in << "comm_modify vel yes\n";
+  in << "read_data scene.data\n";
+  in << "neighbor " << num(c.skin) << " bin\n";
+  in << "neigh_modify delay 0 every 1 check yes exclude type 2 2\n";
+  in << "pair_style granular\n";
+  in << "pair_coeff * * hooke " << num(c.law.normal_stiffness) << ' ' << num(c.law.normal_damping)
+     << " damping velocity tangential linear_history " << num(c.law.tangential_stiffness) << " 0.0 "
+     << num(c.law.friction) << "\n";
+  in << "group free type 1\ngroup floor type 2\n";
+  in << "fix integrate free nve/sphere" << (dim == 2 ? " disc" : "") << "\n";
+  in << "fix weight free gravity " << num(c.gravity) << (dim == 2 ? " vector 0 -1 0" : " vector 0 0 -1") << "\n";
+  in << "fix shake floor move wiggle " << (dim == 2 ? "0 " : "0 0 ") << num(c.floor.amplitude)
+     << (dim == 2 ? " 0 " : " ") << num(period) << "\n";
+  if (dim == 2) in << "fix plane all enforce2d\n";
+  in << "timestep " << num(c.dt) << "\n";
+  in << "compute ke_free free ke\ncompute rot_free free erotate/sphere\n";
+  in << "variable height equal xcm(free," << (dim == 2 ? "y" : "z") << ")\n";
+  in << "thermo_style custom step atoms c_ke_free c_rot_free v_height\n";
+  in << "thermo_modify norm no lost ignore flush yes\n";
+  in << "thermo " << steps << "\n";
+  in << "run " << steps << "\n";
+}
+
+std::string read_file(const std::filesystem::path& file) {
+  std::ifstream in(file);
+  std::stringstream s;
+  s << in.rdbuf();
+  return s.str();
+}
+
+std::optional<Measurement> run_lammps(const Options& opt, const std::filesystem::path& dir, int ranks,
+                                      std::uint64_t steps, int dimension) {
+  const std::string log = "log." + std::to_string(ranks);
+  std::string launcher;
+  if (ranks > 1) {
+    launcher = opt.mpirun.empty()
+                   ? std::string("mpirun ") + (geteuid() == 0 ? "--allow-run-as-root " : "") + "-np " +
+                         std::to_string(ranks) + " "
+                   : opt.mpirun + " ";
+  }
+  const std::string cmd = "cd '" + dir.string() + "' && OMP_NUM_THREADS=1 " + launcher + opt.lmp +
+                          " -in in.scene -log " + log + " -screen none > lmp." + std::to_string(ranks) +
+                          ".out 2>&1";
+  const int rc = std::system(cmd.c_str());
+  const std::string text = read_file(dir / log);
+  std::smatch m;
+  const std::regex loop(R"(Loop time of ([0-9.eE+-]+) on (\d+) procs for (\d+) steps with (\d+) atoms)");
+  if (rc != 0 || !std::regex_search(text, m, loop)) {
+    std::fprintf(stderr, "LAMMPS run failed (%s, rc %d); see %s\n", cmd.c_str(), rc, (dir / log).c_str());
+    return std::nullopt;
+  }
+  Measurement out;
+  out.seconds = std::stod(m[1]);
+  out.steps = std::stoull(m[3]);
+  out.grains_end = std::stoull(m[4]);
+  // The thermo lines at step 0 and at the last step: step atoms ke rot height.
+  const std::regex row(R"(\n\s*(\d+)\s+(\d+)\s+([0-9.eE+-]+)\s+([0-9.eE+-]+)\s+([0-9.eE+-]+))");
+  for (auto it = std::sregex_iterator(text.begin(), text.end(), row); it != std::sregex_iterator(); ++it) {
+    const auto& r = *it;
+    if (std::stoull(r[1]) == 0) out.grains = std::stoull(r[2]);
+    if (std::stoull(r[1]) == steps) {
+      out.kinetic = std::stod(r[3]);
+      // compute erotate/sphere assumes I = 0.4 m r^2; in 2D nve/sphere disc integrates
+      // I = 0.5 m r^2, so the disc energy is 1.25 times the printed value.
+      out.rotational = std::stod(r[4]) * (dimension == 2 ? 1.25 : 1.0);
+      out.mean_height = std::stod(r[5]);
+    }
+  }
+  return out;
+}
+
+std::vector<int> parse_list(const std::string& s) {
+  std::vector<int> out;
+  std::stringstream in(s);
+  std::string item;
+  while (std::getline(in, item, ',')) out.push_back(std::stoi(item));
+  return out;
+}
+
+std::string load() {
+  std::string s = read_file("/proc/loadavg");
+  return s.substr(0, s.find(' '));
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  Options opt;
+  for (int a = 1; a < argc; ++a) {
+    const std::string key = argv[a];
+    auto value = [&]() -> std::string {
+      if (a + 1 >= argc) {
+        std::fprintf(stderr, "%s needs a value\n", key.c_str());
+        std::exit(2);
+      }
+      return argv[++a];
+    };
+    if (key == "--scene") opt.scene = value();
+    else if (key == "--steps") opt.steps = std::stoull(value());
+    else if (key == "--steps-3d") opt.steps_3d = std::stoull(value());
+    else if (key == "--warmup") opt.warmup = std::stoull(value());
+    else if (key == "--threads") opt.threads = parse_list(value());
+    else if (key == "--lmp") opt.lmp = value();
+    else if (key == "--mpirun") opt.mpirun = value();
+    else if (key == "--workdir") opt.workdir = value();
+    else if (key == "--repeat") opt.repeat = std::stoi(value());
+    else {
+      std::fprintf(stderr,
+                   "usage: bench_dem_vs_lammps [--scene 2d|3d|both] [--steps N] [--steps-3d N] [--warmup N] [--threads 1,2]\n"
+                   "       [--lmp PATH] [--mpirun CMD] [--workdir DIR] [--repeat N]\n");
+      return 2;
+    }
+  }
+  std::vector<SceneDef> scenes;
+  if (opt.scene == "2d" || opt.scene == "both") scenes.push_back({"paper-2d", 2, 80.0, 0.75});
+  if (opt.scene == "3d" || opt.scene == "both") scenes.push_back({"cone-3d-R32", 3, 32.0, 0.55});
+  namespace fs = std::filesystem;
+  const fs::path root = opt.workdir.empty() ? fs::temp_directory_path() / ("pileflow-lammps-" + std::to_string(getpid()))
+                                            : fs::path(opt.workdir);
+  fs::create_directories(root);
+  std::printf("# work dir %s; load average %s\n", root.c_str(), load().c_str());
+
+  struct Row {
+    std::string scene;
+    std::size_t grains;
+    std::uint64_t steps;
+    int threads;
+    Measurement ours;
+    std::optional<Measurement> lammps;
+  };
+  std::vector<Row> rows;
+  for (const auto& scene : scenes) {
+    const std::uint64_t steps = scene.dimension == 2 ? opt.steps : opt.steps_3d;
+    const Snapshot snap = make_snapshot(scene, opt.warmup);
+    const fs::path dir = root / scene.name;
+    fs::create_directories(dir);
+    write_lammps_data(snap, dir / "scene.data");
+    write_lammps_input(snap, steps, dir / "in.scene");
+    std::string hash_first;
+    for (int rep = 0; rep < opt.repeat; ++rep) {
+      for (int threads : opt.threads) {
+        std::printf("# %s: %d thread(s), ours ... (load %s)\n", scene.name.c_str(), threads, load().c_str());
+        std::fflush(stdout);
+        Row row{scene.name, snap.position.size(), steps, threads, run_ours(snap, steps, threads), {}};
+        if (hash_first.empty()) hash_first = row.ours.state_hash;
+        std::printf("#   ours %.2f s, state hash %s (%s the first run's)\n", row.ours.seconds,
+                    row.ours.state_hash.c_str(), row.ours.state_hash == hash_first ? "same as" : "DIFFERENT from");
+        std::printf("# %s: %d rank(s), LAMMPS ... (load %s)\n", scene.name.c_str(), threads, load().c_str());
+        std::fflush(stdout);
+        row.lammps = run_lammps(opt, dir, threads, steps, scene.dimension);
+        if (row.lammps) std::printf("#   LAMMPS %.2f s\n", row.lammps->seconds);
+        rows.push_back(row);
+      }
+    }
+  }
+
+  std::printf("\n| scene | grains | steps | threads | ours grain-steps/s | LAMMPS grain-steps/s | ours/LAMMPS |\n");
+  std::printf("|---|---:|---:|---:|---:|---:|---:|\n");
+  for (const auto& r : rows) {
+    if (r.lammps) {
+      std::printf("| %s | %zu | %llu | %d | %.3e | %.3e | %.2f |\n", r.scene.c_str(), r.grains,
+                  static_cast<unsigned long long>(r.steps), r.threads, r.ours.rate(), r.lammps->rate(),
+                  r.ours.rate() / r.lammps->rate());
+    } else {
+      std::printf("| %s | %zu | %llu | %d | %.3e | failed | - |\n", r.scene.c_str(), r.grains,
+                  static_cast<unsigned long long>(r.steps), r.threads, r.ours.rate());
+    }
+  }
+  std::printf("\nEnd state (free grains; chaotic, so only the statistics should agree):\n");
+  std::printf("| scene | threads | code | seconds | grains end | kinetic | rotational | mean height |\n");
+  std::printf("|---|---:|---|---:|---:|---:|---:|---:|\n");
+  for (const auto& r : rows) {
+    std::printf("| %s | %d | ours | %.2f | %zu | %.4g | %.4g | %.4f |\n", r.scene.c_str(), r.threads, r.ours.seconds,
+                r.ours.grains_end, r.ours.kinetic, r.ours.rotational, r.ours.mean_height);
+    if (r.lammps) {
+      std::printf("| %s | %d | LAMMPS | %.2f | %zu | %.4g | %.4g | %.4f |\n", r.scene.c_str(), r.threads,
+                  r.lammps->seconds, r.lammps->grains_end, r.lammps->kinetic, r.lammps->rotational,
+                  r.lammps->mean_height);
+    }
+  }
+  rusage usage{};
+  getrusage(RUSAGE_SELF, &usage);
+  std::printf("\n# load average at the end %s; peak RSS of this process %ld KiB\n", load().c_str(), usage.ru_maxrss);
+  return 0;
+}
