@@ -94,11 +94,18 @@ TEST_P(Conservation, GrainOnFloorBelowOneGNeverLeavesIt) {
   EXPECT_LT(std::fabs(testing::position(w, grain).x), 0.05);
 }
 
-TEST_P(Conservation, ShakenPileAtGammaTenStaysBounded) {
-  const int dim = GetParam();
-  WorldConfig cfg = testing::config(dim, 1e4, 2.0 / 7.0, 0.8, 0.8, 20.0, 1.0);
+struct Shaken {
+  double k_n, gamma, duration;
+};
+
+class ShakenPile : public ::testing::TestWithParam<std::tuple<int, Shaken>> {};
+
+TEST_P(ShakenPile, StaysBoundedWithoutTunnelling) {
+  const int dim = std::get<0>(GetParam());
+  const Shaken shaken = std::get<1>(GetParam());
+  WorldConfig cfg = testing::config(dim, shaken.k_n, 2.0 / 7.0, 0.8, 0.8, 20.0, 1.0);
   const double omega = 2 * std::numbers::pi * 1.43;
-  cfg.floor.amplitude = 10.0 / (omega * omega);  // Gamma = 10
+  cfg.floor.amplitude = shaken.gamma / (omega * omega);
   cfg.floor.angular_frequency = omega;
   cfg.floor.ramp_duration = 0.5;
   cfg.skin = 0.3 + cfg.floor.max_excursion();
@@ -113,7 +120,7 @@ TEST_P(Conservation, ShakenPileAtGammaTenStaysBounded) {
   fill.packing_fraction = dim == 2 ? 0.75 : 0.55;
   fill_pile(w, fill, rng);
   double worst_overlap = 0.0;
-  while (w.time() < 20.0) {
+  while (w.time() < shaken.duration) {
     w.step();
     const auto& g = w.grains();
     const auto& c = w.contacts();
@@ -131,10 +138,21 @@ TEST_P(Conservation, ShakenPileAtGammaTenStaysBounded) {
       }
     }
   }
-  // Impacts at the floor's peak speed v = A omega ~ 1.1 sqrt(g d) compress by about
-  // v sqrt(m/k_n) ~ 0.011 d; allow a few times that.
-  EXPECT_LT(worst_overlap, 0.05);
+  // Impacts at the floor's peak speed v = A omega (1.1 sqrt(g d) at Gamma = 10) compress
+  // by about v sqrt(m/k_n) (0.011 d at k_n = 1e4); allow a few times that.
+  const double v_peak = cfg.floor.amplitude * omega;
+  EXPECT_LT(worst_overlap, 5.0 * std::max(v_peak, 1.0) / std::sqrt(shaken.k_n));
 }
+
+INSTANTIATE_TEST_SUITE_P(
+    Cases, ShakenPile,
+    ::testing::Combine(::testing::Values(2, 3),
+                       ::testing::Values(Shaken{1e4, 10.0, 20.0}, Shaken{1e6, 6.0, 3.0})),
+    [](const auto& info) {
+      const Shaken s = std::get<1>(info.param);
+      return std::to_string(std::get<0>(info.param)) + "D_kn" + std::to_string(static_cast<int>(std::log10(s.k_n))) +
+             "_Gamma" + std::to_string(static_cast<int>(s.gamma));
+    });
 
 TEST_P(Conservation, SettledPileStaysPut) {
   const int dim = GetParam();

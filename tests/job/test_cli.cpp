@@ -1,0 +1,60 @@
+// The local runner as a user calls it: the real `pileflow` binary.
+#include <gtest/gtest.h>
+
+#include <array>
+#include <cstdio>
+#include <filesystem>
+#include <fstream>
+#include <nlohmann/json.hpp>
+
+namespace {
+
+namespace fs = std::filesystem;
+
+struct Ran {
+  int status;
+  std::string out;
+};
+
+Ran shell(const std::string& command) {
+  std::string out;
+  FILE* pipe = popen((command + " 2>&1").c_str(), "r");
+  std::array<char, 4096> buf{};
+  while (std::fgets(buf.data(), buf.size(), pipe) != nullptr) out += buf.data();
+  const int status = pclose(pipe);
+  return {WEXITSTATUS(status), out};
+}
+
+const std::string kBinary = std::string(PILEFLOW_BUILD_DIR) + "/pileflow";
+
+TEST(Cli, SceneRunWritesTrajectoryAndEnergy) {
+  const fs::path dir = fs::temp_directory_path() / ("pileflow_cli_" + std::to_string(::getpid()));
+  fs::create_directories(dir);
+  std::ofstream(dir / "scene.json") << R"({"dimension": 2, "gravity": 1.0, "duration": 0.5,
+    "output_interval": 0.1, "grains": [{"x": [0, 0, 1.2], "d": 1.0}, {"x": [0, 0, 0], "d": 1.0, "floor": true}]})";
+  const Ran r = shell(kBinary + " run --scene " + (dir / "scene.json").string() + " --out " + (dir / "out").string() + " --json");
+  ASSERT_EQ(r.status, 0) << r.out;
+  const auto summary = nlohmann::json::parse(r.out);
+  for (const char* key : {"grains_initial", "grains_removed", "steps", "simulated_s", "wall_s", "grain_steps_per_s",
+                          "state_hash", "files"}) {
+    EXPECT_TRUE(summary.contains(key)) << key;
+  }
+  EXPECT_TRUE(fs::exists(dir / "out" / "trajectory.csv"));
+  EXPECT_TRUE(fs::exists(dir / "out" / "energy.csv"));
+  fs::remove_all(dir);
+}
+
+TEST(Cli, RefusedValuesNameFieldValueAndRange) {
+  const Ran bad_value = shell(kBinary + " run --preset small-2d --set dt_fraction=4 --json");
+  EXPECT_EQ(bad_value.status, 2);
+  EXPECT_NE(bad_value.out.find("dt_fraction = 4"), std::string::npos) << bad_value.out;
+  EXPECT_NE(bad_value.out.find("allowed [10"), std::string::npos) << bad_value.out;
+  const Ran bad_key = shell(kBinary + " run --preset small-2d --set shaking=1");
+  EXPECT_EQ(bad_key.status, 2);
+  EXPECT_NE(bad_key.out.find("shaking"), std::string::npos) << bad_key.out;
+  const Ran bad_preset = shell(kBinary + " run --preset huge-2d");
+  EXPECT_EQ(bad_preset.status, 2);
+  EXPECT_NE(bad_preset.out.find("small-2d"), std::string::npos) << bad_preset.out;
+}
+
+}  // namespace
