@@ -12,6 +12,8 @@
 #include <unistd.h>
 
 #include <algorithm>
+#include <cmath>
+#include <functional>
 #include <atomic>
 #include <chrono>
 #include <cstdio>
@@ -27,12 +29,14 @@
 #include "core/job/spec.h"
 #include "server/protocol.h"
 #include "server/store.h"
+#include "server/table.h"
 
 extern char** environ;
 
 namespace {
 
 using namespace pileflow;
+using namespace std::chrono_literals;
 using Clock = std::chrono::steady_clock;
 using Milliseconds = std::chrono::duration<double, std::milli>;
 
@@ -185,6 +189,24 @@ int main(int argc, char** argv) {
   std::printf("store: %d succeeded jobs (4 fits, 36 measurement rows, 4 files each), filled in %.1f s, %.1f MB\n\n",
               jobs, fill_s, static_cast<double>(std::filesystem::file_size(database)) / 1e6);
 
+  // The table query's two halves in process, to see where its time goes.
+  {
+    server::Store store(database);
+    for (int round = 0; round < 3; ++round) {
+      const auto t0 = Clock::now();
+      const auto rows = store.fit_rows("");
+      const auto t1 = Clock::now();
+      const auto table = server::fit_table(rows, {"restitution", "amplitude_mm"});
+      const auto t2 = Clock::now();
+      const auto text = table.dump();
+      const auto t3 = Clock::now();
+      std::printf("in process: fit_rows %.1f ms, fit_table %.1f ms, JSON text %.1f ms (%zu rows)\n",
+                  Milliseconds(t1 - t0).count(), Milliseconds(t2 - t1).count(), Milliseconds(t3 - t2).count(),
+                  rows.size());
+    }
+    std::printf("\n");
+  }
+
   // The real daemon on that store.
   const std::string endpoint = "tcp://127.0.0.1:" + std::to_string(free_port());
   const std::string daemon = (std::filesystem::path(argv[0]).parent_path() / "pileflowd").string();
@@ -288,6 +310,6 @@ int main(int argc, char** argv) {
               all.empty() ? 0.0 : percentile(all, 1.0));
   ::kill(pid, SIGTERM);
   ::waitpid(pid, nullptr, 0);
-  std::filesystem::remove_all(dir);
+  if (!std::getenv("PILEFLOW_BENCH_KEEP")) std::filesystem::remove_all(dir);
   return lost.load() == 0 ? 0 : 1;
 }

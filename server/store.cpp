@@ -110,6 +110,10 @@ Store::Store(const std::filesystem::path& path) : db_(path.string()) {
   }
   db_.exec("PRAGMA foreign_keys = ON");
   db_.exec("PRAGMA synchronous = FULL");
+  // A lab's history is read far more than written: keep the hot pages in memory and read
+  // the file through a memory map rather than one system call per page.
+  db_.exec("PRAGMA cache_size = -65536");
+  db_.exec("PRAGMA mmap_size = 1073741824");
   migrate(db_);
 }
 
@@ -394,31 +398,51 @@ std::map<std::string, std::string> Store::files(std::int64_t id) {
   return files;
 }
 
-std::vector<FitRow> Store::fit_rows(const std::string& preset) {
+std::vector<std::shared_ptr<const FitRow>> Store::fit_rows(const std::string& preset) {
   std::lock_guard lock(mutex_);
-  auto jobs = db_.prepare(
-      "SELECT j.id, j.spec, r.repose_slope FROM jobs j JOIN results r ON r.job_id = j.id "
-      "WHERE j.state = 'succeeded' AND (?1 = '' OR j.preset = ?1) ORDER BY j.id");
-  jobs.bind(1, preset);
-  std::vector<FitRow> rows;
-  std::map<std::int64_t, std::size_t> index;
-  while (jobs.step()) {
-    FitRow& row = rows.emplace_back();
-    row.job_id = jobs.column_int(0);
-    row.spec.ParseFromString(jobs.column_blob(1));
-    row.repose_slope = jobs.column_is_null(2) ? std::nan("") : jobs.column_double(2);
-    index[row.job_id] = rows.size() - 1;
+  std::vector<std::int64_t> succeeded, missing;
+  {
+    auto ids = db_.prepare("SELECT id FROM jobs WHERE state = 'succeeded' AND (?1 = '' OR preset = ?1) ORDER BY id");
+    ids.bind(1, preset);
+    while (ids.step()) {
+      succeeded.push_back(ids.column_int(0));
+      if (!fit_rows_.count(succeeded.back())) missing.push_back(succeeded.back());
+    }
   }
-  auto fits = db_.prepare(
-      "SELECT f.job_id, f.fit, f.parameter, f.value FROM fits f JOIN jobs j ON j.id = f.job_id "
-      "WHERE j.state = 'succeeded' AND (?1 = '' OR j.preset = ?1) AND f.value IS NOT NULL");
-  fits.bind(1, preset);
-  while (fits.step()) {
-    auto it = index.find(fits.column_int(0));
-    if (it == index.end()) continue;
-    rows[it->second].values[fits.column_text(1) + "." + fits.column_text(2)] = fits.column_double(3);
+  if (!missing.empty()) load_fit_rows_locked(missing);
+  std::vector<std::shared_ptr<const FitRow>> rows;
+  rows.reserve(succeeded.size());
+  for (auto id : succeeded) {
+    if (auto it = fit_rows_.find(id); it != fit_rows_.end()) rows.push_back(it->second);
   }
   return rows;
+}
+
+void Store::load_fit_rows_locked(const std::vector<std::int64_t>& missing) {
+  // One pass in job order over the jobs from the first missing one on: a job's spec is
+  // parsed once, at its first fit row.
+  auto select = db_.prepare(
+      "SELECT j.id, j.spec, r.repose_slope, f.fit, f.parameter, f.value "
+      "FROM jobs j JOIN results r ON r.job_id = j.id "
+      "LEFT JOIN fits f ON f.job_id = j.id AND f.value IS NOT NULL "
+      "WHERE j.state = 'succeeded' AND j.id >= ?1 ORDER BY j.id");
+  select.bind(1, missing.front());
+  std::shared_ptr<FitRow> row;
+  auto keep = [&] {
+    if (row) fit_rows_.emplace(row->job_id, std::move(row));
+  };
+  while (select.step()) {
+    const std::int64_t id = select.column_int(0);
+    if (!row || row->job_id != id) {
+      keep();
+      row = std::make_shared<FitRow>();
+      row->job_id = id;
+      row->spec.ParseFromString(select.column_blob(1));
+      row->repose_slope = select.column_is_null(2) ? std::nan("") : select.column_double(2);
+    }
+    if (!select.column_is_null(3)) row->values[select.column_text(3) + "." + select.column_text(4)] = select.column_double(5);
+  }
+  keep();
 }
 
 std::string Store::integrity_check() {

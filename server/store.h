@@ -5,6 +5,7 @@
 #include <cstdint>
 #include <filesystem>
 #include <map>
+#include <memory>
 #include <mutex>
 #include <optional>
 #include <string>
@@ -34,7 +35,8 @@ struct OwnerQueue {
   int running = 0;
 };
 
-// One succeeded job's inputs to `table`.
+// One succeeded job's inputs to `table`. A succeeded job never changes, so the store
+// keeps these in memory once read.
 struct FitRow {
   std::int64_t job_id = 0;
   proto::JobSpec spec;
@@ -81,7 +83,7 @@ class Store {
 
   std::map<std::string, std::string> files(std::int64_t id);
   // Succeeded jobs with their fits; preset empty: all.
-  std::vector<FitRow> fit_rows(const std::string& preset);
+  std::vector<std::shared_ptr<const FitRow>> fit_rows(const std::string& preset);
 
   // "ok" or SQLite's list of problems.
   std::string integrity_check();
@@ -91,8 +93,11 @@ class Store {
                            double sim_time_s);
   void set_state_locked(std::int64_t id, std::string_view from, std::string_view to, const std::string& message);
 
+  void load_fit_rows_locked(const std::vector<std::int64_t>& missing);
+
   std::mutex mutex_;
   Database db_;
+  std::map<std::int64_t, std::shared_ptr<const FitRow>> fit_rows_;  // succeeded jobs, by id
 };
 
 double unix_now();

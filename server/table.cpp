@@ -3,6 +3,7 @@
 #include <cmath>
 #include <cstdio>
 #include <map>
+#include <numbers>
 
 #include <google/protobuf/descriptor.h>
 
@@ -37,11 +38,15 @@ struct Accumulator {
 }  // namespace
 
 std::string spec_field_text(const proto::JobSpec& spec, const std::string& name) {
+  // Conditions derived from the vibration (SPEC §5), as the study tabulates them.
+  const double omega = 2.0 * std::numbers::pi * spec.frequency_hz();
+  if (name == "v_vib_mm_s") return number_text(spec.amplitude_mm() * omega);
+  if (name == "gamma") return number_text(spec.amplitude_mm() * omega * omega / spec.gravity_mm_s2());
   const auto* descriptor = spec.GetDescriptor();
   const FieldDescriptor* field = descriptor->FindFieldByName(name);
   if (field == nullptr) {
-    std::string allowed;
-    for (int i = 0; i < descriptor->field_count(); ++i) allowed += std::string(i ? ", " : "") + descriptor->field(i)->name();
+    std::string allowed = "v_vib_mm_s, gamma";
+    for (int i = 0; i < descriptor->field_count(); ++i) allowed += ", " + descriptor->field(i)->name();
     throw RequestError(proto::BAD_REQUEST, "table --by " + name + ": not a spec field; allowed: " + allowed);
   }
   const auto* reflection = spec.GetReflection();
@@ -77,7 +82,7 @@ std::string spec_field_text(const proto::JobSpec& spec, const std::string& name)
   throw RequestError(proto::BAD_REQUEST, "table --by " + name + ": a field of a kind that cannot group rows");
 }
 
-nlohmann::json fit_table(const std::vector<FitRow>& rows, const std::vector<std::string>& by) {
+nlohmann::json fit_table(const std::vector<std::shared_ptr<const FitRow>>& rows, const std::vector<std::string>& by) {
   struct Group {
     std::vector<std::string> key;
     std::vector<std::int64_t> jobs;
@@ -98,7 +103,8 @@ nlohmann::json fit_table(const std::vector<FitRow>& rows, const std::vector<std:
   };
   std::map<std::vector<std::string>, Group, decltype(less)> groups(less);
   for (const auto& name : by) spec_field_text(proto::JobSpec(), name);  // refuse unknown fields even with no rows
-  for (const auto& row : rows) {
+  for (const auto& pointer : rows) {
+    const FitRow& row = *pointer;
     std::vector<std::string> key;
     for (const auto& name : by) key.push_back(spec_field_text(row.spec, name));
     Group& group = groups[key];

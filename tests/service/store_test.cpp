@@ -202,6 +202,11 @@ TEST(Store, TableGroupsReplicatesWithMeanAndSpread) {
   EXPECT_NEAR(c["mean"].get<double>(), 0.2, 1e-12);
   EXPECT_NEAR(c["sd"].get<double>(), 0.1, 1e-12);
   EXPECT_THROW(fit_table({}, {"no_such_field"}), std::exception);
+  // Derived conditions group like fields: A = 0.04 mm at 200 Hz is v_vib = 50.27 mm/s.
+  const auto by_v_vib = fit_table(store.fit_rows(""), {"v_vib_mm_s", "gamma"});
+  ASSERT_EQ(by_v_vib["rows"].size(), 1u);
+  EXPECT_NEAR(std::stod(by_v_vib["rows"][0]["key"]["v_vib_mm_s"].get<std::string>()), 50.265, 1e-3);
+  EXPECT_NEAR(std::stod(by_v_vib["rows"][0]["key"]["gamma"].get<std::string>()), 6.445, 1e-3);
 }
 
 TEST(Scheduler, FairShareBetweenOwners) {
