@@ -1,25 +1,48 @@
-// Speed against error for every fidelity of one scene.
+// Speed against error for every fidelity of one scene (issue 5; bench/RESULTS.md).
 //
-// Continuum half (this file so far): the NDT model of SPEC §10 on grids from coarse to
-// fine and steps from long to short, each timed (wall clock) and compared with the finest
-// run: the relative L2 error of h(r, t) over the whole run on the DEM profile grid, and
-// the c and mu that the SPEC §7/§8 analysis recovers from its profiles. The DEM half
-// (dt = t_col/10, /20, /40; k_n = 1e4, 1e5; a small 3D pile) and the calibration of the
-// continuum model from the DEM reference join it once the DEM job pipeline exists.
+// Scene: a 2D pile at the reference vibration (small-2d with R = 15 mm, 1 s) and a small
+// 3D pile (small-3d with R = 7.5 mm, 0.5 s). Fidelities:
+//   DEM 2D with dt = t_col/10, /20, /40 at k_n = 1e4, and dt = t_col/20 at k_n = 1e5;
+//   DEM 3D at dt = t_col/20;
+//   the continuum model (SPEC §10) calibrated from the DEM reference (its pooled c and
+//   mu, its ensemble-mean profile at t = 0 as the initial pile) on grids of 20-400 cells.
+// Reference: 2D DEM at dt = t_col/40, k_n = 1e4 (the finest step at the default stiffness;
+// k_n = 1e5 is a different material model, not a refinement), over --reference-seeds
+// seeds; 3D block: its own dt = t_col/20 runs.
 //
-//   build/bench_speed_vs_error [--preset NAME] [--set key=value ...]
+// DEM runs with different dt (or seeds) are different chaotic trajectories, so every
+// comparison is at the level of profiles averaged over seeds and of fits:
+//   h_l2_mean  relative L2 of h(r, t) over all frames and bins (bins weighted by their
+//              measure, dr or r dr; empty bins count as h = 0) between this fidelity's
+//              seed-mean profile and the reference's seed-mean profile: the bias;
+//   h_l2_run   the same for one run against the reference mean (root mean square over
+//              runs; for the reference rows each run against the mean of the others):
+//              what one job at this fidelity is expected to be off by, noise included;
+//   c, mu      the pooled SPEC §8 free fit over the fidelity's runs; *_err_mean its
+//              relative difference to the reference's pooled fit, *_err_run the rms over
+//              single runs' fits (leave-one-out reference for the reference rows).
+// Reference seeds are disjoint from the others' so that no row shares an initial pile
+// with the reference. Times are per run: CPU seconds of this process (what the plan's
+// cost model uses; the machine is shared) and wall seconds.
 //
-// defaults: --preset paper-2d --set ndt_c=0.1 --set ndt_mu=0.45 (model=ndt is implied).
+//   build/bench_speed_vs_error [--seeds N] [--reference-seeds N] [--csv FILE] [--plot FILE.png] [--smoke]
+//   build/bench_speed_vs_error --replot --csv FILE --plot FILE.png   (the plot of an existing table)
+#include <algorithm>
 #include <chrono>
 #include <cmath>
 #include <cstdio>
+#include <ctime>
+#include <filesystem>
+#include <fstream>
 #include <iostream>
+#include <sstream>
 #include <string>
 #include <vector>
 
-#include "core/analysis/fits.h"
-#include "core/analysis/flux.h"
-#include "core/analysis/profile_ops.h"
+#include "core/analysis/lab_file.h"
+#include "core/analysis/replicates.h"
+#include "core/analysis/simulation.h"
+#include "core/job/run.h"
 #include "core/job/spec.h"
 #include "core/ndt/from_spec.h"
 #include "core/ndt/solve.h"
@@ -27,110 +50,465 @@
 namespace {
 
 using namespace pileflow;
+using Clock = std::chrono::steady_clock;
+constexpr double nan = std::numeric_limits<double>::quiet_NaN();
 
-struct Fidelity {
-  std::size_t cells;
-  double time_step_s;
+struct Timing {
+  double cpu_s = 0.0;
+  double wall_s = 0.0;
 };
 
-struct Timed {
-  ndt::Solution solution;
-  std::chrono::duration<double> wall{0.0};
+class Stopwatch {
+ public:
+  Stopwatch() : cpu_(std::clock()), wall_(Clock::now()) {}
+  Timing elapsed() const {
+    return {static_cast<double>(std::clock() - cpu_) / CLOCKS_PER_SEC,
+            std::chrono::duration<double>(Clock::now() - wall_).count()};
+  }
+
+ private:
+  std::clock_t cpu_;
+  Clock::time_point wall_;
 };
 
-Timed run(ndt::Problem problem, const Fidelity& fidelity) {
-  problem.cells = fidelity.cells;
-  problem.max_time_step_s = fidelity.time_step_s;
-  const auto start = std::chrono::steady_clock::now();
-  Timed out{ndt::solve(problem), {}};
-  out.wall = std::chrono::steady_clock::now() - start;
-  return out;
+// One run of any model, reduced to what the comparison needs.
+struct RunRecord {
+  analysis::ProfileSeries series;
+  analysis::AnalysisResult analysis;
+  Timing timing;
+  double grains = 0, steps = 0, settle_s = 0, repose_slope = nan;
+};
+
+analysis::SimulationOptions analysis_options(const proto::JobSpec& spec, double repose_slope) {
+  analysis::SimulationOptions o;
+  o.geometry = spec.dimension() == 2 ? analysis::Geometry::planar : analysis::Geometry::axisymmetric;
+  o.radii_mm = job::analysis_radii_mm(spec);
+  o.slope_half_window_mm = spec.slope_half_window_mm();
+  o.flux_window_s = spec.flux_window_s();
+  o.v_vib_mm_s = spec.amplitude_mm() * 2.0 * M_PI * spec.frequency_hz();
+  o.repose_slope = repose_slope;
+  o.grain_d_mm = spec.grain_diameter_mm();
+  return o;
 }
 
-// Relative L2 error of h(r, t) over all frames and bins, each bin weighted by its measure
-// (dr planar, r dr axisymmetric).
-double relative_l2(const analysis::ProfileSeries& run, const analysis::ProfileSeries& reference) {
+analysis::ProfileSeries read_profiles(const std::string& csv, const std::string& name) {
+  std::istringstream in(csv);
+  return analysis::read_lab_profiles(in, name).series;
+}
+
+RunRecord run_dem(proto::JobSpec spec) {
+  job::validate(spec);
+  const Stopwatch watch;
+  const job::Output out = job::run(spec, {}, {});
+  RunRecord r;
+  r.timing = watch.elapsed();
+  r.series = read_profiles(out.files.at("profiles.csv"), "profiles.csv");
+  r.grains = static_cast<double>(out.result.grains_initial());
+  r.steps = static_cast<double>(out.result.steps());
+  r.settle_s = out.summary.value("settle_time_s", 0.0);
+  r.repose_slope = out.result.repose_slope();
+  // Bulk fits only (the velocity profiles give c0 and a, which are not compared here).
+  r.analysis = analysis::analyze_simulation(r.series, {}, analysis_options(spec, r.repose_slope));
+  return r;
+}
+
+RunRecord run_ndt(const ndt::Problem& problem, const proto::JobSpec& spec) {
+  const Stopwatch watch;
+  const ndt::Solution solution = ndt::solve(problem);
+  RunRecord r;
+  r.series = solution.profiles;
+  r.analysis = analysis::analyze_simulation(r.series, {}, analysis_options(spec, problem.law.mu));
+  r.timing = watch.elapsed();
+  r.steps = static_cast<double>(solution.stats.steps);
+  r.repose_slope = problem.law.mu;
+  return r;
+}
+
+// h(r, t) as a frame-by-bin array, empty bins (no grain left) as zero height.
+using Field = std::vector<std::vector<double>>;
+
+Field field_of(const analysis::ProfileSeries& s) {
+  Field f = s.h_mm;
+  for (auto& frame : f)
+    for (double& h : frame)
+      if (!std::isfinite(h)) h = 0.0;
+  return f;
+}
+
+Field mean_field(const std::vector<const RunRecord*>& runs) {
+  Field mean = field_of(runs.front()->series);
+  for (std::size_t k = 1; k < runs.size(); ++k) {
+    const Field f = field_of(runs[k]->series);
+    if (f.size() != mean.size() || f.front().size() != mean.front().size()) {
+      throw std::runtime_error("runs have different frame counts or grids");
+    }
+    for (std::size_t t = 0; t < f.size(); ++t)
+      for (std::size_t i = 0; i < f[t].size(); ++i) mean[t][i] += f[t][i];
+  }
+  for (auto& frame : mean)
+    for (double& h : frame) h /= static_cast<double>(runs.size());
+  return mean;
+}
+
+double relative_l2(const Field& run, const Field& reference, const analysis::ProfileGrid& grid) {
+  if (run.size() != reference.size() || run.front().size() != reference.front().size()) {
+    throw std::runtime_error("run and reference differ in frames or bins");
+  }
   double difference = 0.0, norm = 0.0;
-  for (std::size_t k = 0; k < reference.h_mm.size(); ++k) {
-    for (std::size_t i = 0; i < reference.grid.size; ++i) {
-      const double w = reference.grid.geometry == analysis::Geometry::planar ? 1.0 : reference.grid.r(i);
-      const double e = run.h_mm[k][i] - reference.h_mm[k][i];
-      difference += w * e * e;
-      norm += w * reference.h_mm[k][i] * reference.h_mm[k][i];
+  for (std::size_t t = 0; t < reference.size(); ++t) {
+    for (std::size_t i = 0; i < reference[t].size(); ++i) {
+      const double w = grid.geometry == analysis::Geometry::planar ? 1.0 : grid.r(i);
+      difference += w * (run[t][i] - reference[t][i]) * (run[t][i] - reference[t][i]);
+      norm += w * reference[t][i] * reference[t][i];
     }
   }
   return std::sqrt(difference / norm);
 }
 
-// c and mu from the SPEC §7 measurements (radii, t_n = 0.1 sqrt(2)^n s, flux window) and
-// the free SPEC §8 fit.
-analysis::FitResult fitted_law(const proto::JobSpec& spec, const analysis::ProfileSeries& series,
-                               double v_vib_mm_s) {
-  std::vector<analysis::TransportPoint> points;
-  const double window = spec.flux_window_s();
-  for (int n = 0;; ++n) {
-    const double t = 0.1 * std::pow(std::sqrt(2.0), n);
-    if (t + window > series.t_s.back() + 1e-9) break;
-    const std::size_t before = analysis::nearest_frame(series.t_s, t);
-    const std::size_t after = analysis::nearest_frame(series.t_s, t + window);
-    for (double r : job::analysis_radii_mm(spec)) {
-      const auto at = analysis::transport_at(series.grid, series.h_mm[before], series.h_mm[after],
-                                             series.t_s[after] - series.t_s[before], r,
-                                             spec.slope_half_window_mm());
-      points.push_back({at.slope.slope, at.h_mm, at.v_bar_mm_s});
-    }
-  }
-  analysis::NdtFitOptions options;
-  options.v_vib_mm_s = v_vib_mm_s;
-  options.min_h_mm = 2.0 * spec.grain_diameter_mm();
-  return analysis::fit_ndt_free(points, options);
-}
-
 double parameter(const analysis::FitResult& fit, const std::string& name) {
   const auto* p = fit.ok ? fit.parameter(name) : nullptr;
-  return p != nullptr ? p->value : std::nan("");
+  return p != nullptr ? p->value : nan;
+}
+
+struct PooledLaw {
+  double c = nan, mu = nan;
+  bool mu_fixed = false;  // the free fit failed; c with mu = the repose slope
+};
+
+// The free fit (SPEC §8, simulation), or c with mu fixed to the repose slope when the
+// free fit fails (as --calibrated-from does).
+PooledLaw law_of(const analysis::FitSet& fits, double repose_slope) {
+  const PooledLaw free{parameter(fits.ndt_bulk, "c"), parameter(fits.ndt_bulk, "mu"), false};
+  if (std::isfinite(free.c) && std::isfinite(free.mu)) return free;
+  return {parameter(fits.ndt_bulk_mu_fixed, "c"), repose_slope, true};
+}
+
+PooledLaw pooled_law(const std::vector<const RunRecord*>& runs, const proto::JobSpec& spec) {
+  std::vector<analysis::AnalysisResult> analyses;
+  double repose = 0.0;
+  for (const RunRecord* r : runs) {
+    analyses.push_back(r->analysis);
+    repose += r->repose_slope / static_cast<double>(runs.size());
+  }
+  analysis::FitOptions options;
+  options.v_vib_mm_s = spec.amplitude_mm() * 2.0 * M_PI * spec.frequency_hz();
+  options.repose_slope = repose;
+  options.min_h_mm = 2.0 * spec.grain_diameter_mm();
+  const analysis::ReplicateSummary summary = analysis::combine_replicates(analyses, options);
+  return law_of(summary.pooled, repose);
+}
+
+bool usable(const PooledLaw& law) { return law.c > 0.0 && law.mu > 0.0; }
+
+double rms(const std::vector<double>& values) {
+  double sum = 0.0;
+  std::size_t n = 0;
+  for (double v : values) {
+    if (!std::isfinite(v)) continue;
+    sum += v * v;
+    ++n;
+  }
+  return n ? std::sqrt(sum / static_cast<double>(n)) : nan;
+}
+
+struct Row {
+  std::string label;
+  std::string model;
+  unsigned dimension = 2;
+  double dt_fraction = nan, stiffness_kn = nan;
+  unsigned cells = 0;
+  double ndt_dt_ms = nan;
+  std::string initial;  // NDT: t0 (reference mean at t = 0) or settled
+  std::vector<RunRecord> runs;
+  // results
+  double h_l2_mean = nan, h_l2_run = nan, c = nan, mu = nan;
+  double c_err_mean = nan, mu_err_mean = nan, c_err_run = nan, mu_err_run = nan;
+
+  double mean(double RunRecord::*member) const {
+    double s = 0.0;
+    for (const auto& r : runs) s += r.*member;
+    return s / static_cast<double>(runs.size());
+  }
+  double mean_cpu() const {
+    double s = 0.0;
+    for (const auto& r : runs) s += r.timing.cpu_s;
+    return s / static_cast<double>(runs.size());
+  }
+  double mean_wall() const {
+    double s = 0.0;
+    for (const auto& r : runs) s += r.timing.wall_s;
+    return s / static_cast<double>(runs.size());
+  }
+};
+
+std::vector<const RunRecord*> pointers(const std::vector<RunRecord>& runs, std::size_t except = SIZE_MAX) {
+  std::vector<const RunRecord*> out;
+  for (std::size_t i = 0; i < runs.size(); ++i)
+    if (i != except) out.push_back(&runs[i]);
+  return out;
+}
+
+// Fills the row's errors against the reference row (which may be the row itself).
+void compare(Row& row, const Row& reference, const proto::JobSpec& spec) {
+  const analysis::ProfileGrid& grid = reference.runs.front().series.grid;
+  const bool self = &row == &reference;
+  const Field ref_mean = mean_field(pointers(reference.runs));
+  const PooledLaw ref_law = pooled_law(pointers(reference.runs), spec);
+  const PooledLaw law = pooled_law(pointers(row.runs), spec);
+  row.c = law.c;
+  row.mu = law.mu;
+  row.h_l2_mean = self ? 0.0 : relative_l2(mean_field(pointers(row.runs)), ref_mean, grid);
+  row.c_err_mean = std::abs(law.c - ref_law.c) / ref_law.c;
+  row.mu_err_mean = std::abs(law.mu - ref_law.mu) / ref_law.mu;
+  std::vector<double> h_errors, c_errors, mu_errors;
+  for (std::size_t k = 0; k < row.runs.size(); ++k) {
+    const RunRecord& run = row.runs[k];
+    Field against = ref_mean;
+    PooledLaw against_law = ref_law;
+    if (self) {
+      if (row.runs.size() < 2) continue;
+      against = mean_field(pointers(reference.runs, k));
+      against_law = pooled_law(pointers(reference.runs, k), spec);
+    }
+    h_errors.push_back(relative_l2(field_of(run.series), against, grid));
+    const PooledLaw own = law_of(run.analysis.fits, run.repose_slope);
+    c_errors.push_back((own.c - against_law.c) / against_law.c);
+    mu_errors.push_back((own.mu - against_law.mu) / against_law.mu);
+  }
+  row.h_l2_run = rms(h_errors);
+  row.c_err_run = rms(c_errors);
+  row.mu_err_run = rms(mu_errors);
+}
+
+// --smoke shrinks both piles to check the benchmark itself in a minute.
+proto::JobSpec scene_2d(bool smoke) {
+  proto::JobSpec s = job::preset("small-2d");
+  job::set_field(s, "disk_radius_mm", smoke ? "7.5" : "15");
+  job::set_field(s, "slope_half_window_mm", smoke ? "1.5" : "3");
+  job::set_field(s, "duration_s", smoke ? "0.5" : "1");
+  return s;
+}
+
+proto::JobSpec scene_3d(bool smoke) {
+  proto::JobSpec s = job::preset("small-3d");
+  job::set_field(s, "disk_radius_mm", smoke ? "4" : "7.5");
+  job::set_field(s, "slope_half_window_mm", "1.5");
+  job::set_field(s, "duration_s", smoke ? "0.3" : "0.5");
+  return s;
+}
+
+Row dem_row(const proto::JobSpec& scene, double dt_fraction, double kn, unsigned first_seed, unsigned seeds) {
+  Row row;
+  row.model = "dem";
+  row.dimension = scene.dimension();
+  row.dt_fraction = dt_fraction;
+  row.stiffness_kn = kn;
+  char label[64];
+  std::snprintf(label, sizeof label, "dem %uD dt=t_col/%g kn=1e%.0f", scene.dimension(), dt_fraction, std::log10(kn));
+  row.label = label;
+  for (unsigned seed = first_seed; seed < first_seed + seeds; ++seed) {
+    proto::JobSpec spec = scene;
+    spec.set_dt_fraction(dt_fraction);
+    spec.set_stiffness_kn(kn);
+    spec.set_seed(seed);
+    std::fprintf(stderr, "  %s seed %u ...", row.label.c_str(), seed);
+    row.runs.push_back(run_dem(spec));
+    std::fprintf(stderr, " %.1f s cpu, %.1f s wall\n", row.runs.back().timing.cpu_s, row.runs.back().timing.wall_s);
+  }
+  return row;
+}
+
+// The continuum model calibrated from the reference rows: pooled c and mu, and the
+// seed-mean profile at t = 0 (or the seed-mean settled profile) as the initial pile.
+Row ndt_row(const proto::JobSpec& scene, const PooledLaw& law, const ndt::SampledProfile& initial,
+            const std::string& initial_name, unsigned cells, double dt_ms) {
+  proto::JobSpec spec = scene;
+  spec.set_model(proto::MODEL_NDT);
+  spec.set_ndt_c(law.c);
+  spec.set_ndt_mu(law.mu);
+  spec.set_ndt_cells(cells);
+  spec.set_ndt_initial("job:reference");
+  job::validate(spec);
+  ndt::Problem problem = ndt::problem_from_spec(spec, &initial);
+  problem.max_time_step_s = dt_ms * 1e-3;
+  Row row;
+  row.model = "ndt";
+  row.dimension = scene.dimension();
+  row.cells = cells;
+  row.ndt_dt_ms = dt_ms;
+  row.initial = initial_name;
+  char label[80];
+  std::snprintf(label, sizeof label, "ndt %uD %u cells dt=%gms%s", scene.dimension(), cells, dt_ms,
+                initial_name == "t0" ? "" : " from settled");
+  row.label = label;
+  // Repeat short runs so the timing is not one clock tick.
+  RunRecord best = run_ndt(problem, spec);
+  for (int k = 0; k < 4; ++k) {
+    RunRecord again = run_ndt(problem, spec);
+    if (again.timing.cpu_s < best.timing.cpu_s) best = std::move(again);
+  }
+  best.grains = 0;
+  row.runs.push_back(std::move(best));
+  return row;
+}
+
+ndt::SampledProfile mean_profile_at(const Row& reference, std::size_t frame) {
+  const Field mean = mean_field(pointers(reference.runs));
+  ndt::SampledProfile p;
+  p.grid = reference.runs.front().series.grid;
+  p.h_mm = mean.at(frame);
+  return p;
+}
+
+std::string csv_number(double v) {
+  if (!std::isfinite(v)) return "";
+  char buf[32];
+  std::snprintf(buf, sizeof buf, "%.6g", v);
+  return buf;
+}
+
+void write_csv(const std::string& path, const std::vector<Row>& rows) {
+  std::ofstream out(path);
+  out << "# bench_speed_vs_error: per-run means; errors relative, against the reference of the row's dimension\n";
+  out << "label,model,dimension,dt_fraction,stiffness_kn,cells,ndt_dt_ms,initial,runs,grains,steps,settle_s,"
+         "cpu_s,wall_s,h_l2_mean,h_l2_run,c,mu,c_err_mean,mu_err_mean,c_err_run,mu_err_run\n";
+  for (const Row& r : rows) {
+    out << r.label << ',' << r.model << ',' << r.dimension << ',' << csv_number(r.dt_fraction) << ','
+        << csv_number(r.stiffness_kn) << ',' << (r.cells ? std::to_string(r.cells) : "") << ','
+        << csv_number(r.ndt_dt_ms) << ',' << r.initial << ',' << r.runs.size() << ','
+        << csv_number(r.mean(&RunRecord::grains)) << ',' << csv_number(r.mean(&RunRecord::steps)) << ','
+        << csv_number(r.mean(&RunRecord::settle_s)) << ',' << csv_number(r.mean_cpu()) << ','
+        << csv_number(r.mean_wall()) << ',' << csv_number(r.h_l2_mean) << ',' << csv_number(r.h_l2_run) << ','
+        << csv_number(r.c) << ',' << csv_number(r.mu) << ',' << csv_number(r.c_err_mean) << ','
+        << csv_number(r.mu_err_mean) << ',' << csv_number(r.c_err_run) << ',' << csv_number(r.mu_err_run)
+        << '\n';
+  }
+  if (!out) throw std::runtime_error("cannot write " + path);
+}
+
+// Wall time against error: one point per row, CPU seconds per run on x.
+void write_plot(const std::string& png, const std::string& csv) {
+  const std::string script = (std::filesystem::temp_directory_path() / "bench_speed_vs_error.gp").string();
+  std::ofstream gp(script);
+  gp << "set terminal pngcairo size 1000,650 font ',10'\n"
+     << "set output '" << png << "'\n"
+     << "set datafile separator ','\n"
+     << "set logscale xy\nset grid\nset termoption noenhanced\nset yrange [0.01:2]\nset xrange [1e-4:300]\n"
+     << "set xlabel 'CPU time per run (s, one core)'\n"
+     << "set ylabel 'relative error against the reference'\n"
+     << "set title 'Speed against error (2D pile R = 15 mm, 1 s; 3D pile R = 7.5 mm, 0.5 s)'\n"
+     << "set key outside right\n"
+     << "plot '" << csv << "' using (strcol(2) eq 'dem' && $3 == 2 ? $13 : 1/0):16 with points pt 7 ps 1.5 title 'DEM 2D: h(r,t), one run', \\\n"
+     << "     '' using (strcol(2) eq 'dem' && $3 == 2 ? $13 : 1/0):21 with points pt 5 ps 1.2 title 'DEM 2D: c, one run', \\\n"
+     << "     '' using (strcol(2) eq 'dem' && $3 == 2 ? $13 : 1/0):16:(sprintf('t_col/%d, kn %.0e', $4, $5)) with labels rotate by -35 left offset 0.6,-0.4 font ',8' notitle, \\\n"
+     << "     '' using (strcol(2) eq 'ndt' && $3 == 2 && strcol(8) eq 't0' && $7 == 5 ? $13 : 1/0):16 with linespoints pt 9 ps 1.3 title 'NDT 2D (20-400 cells): h(r,t)', \\\n"
+     << "     '' using (strcol(2) eq 'dem' && $3 == 3 ? $13 : 1/0):16 with points pt 6 ps 1.5 title 'DEM 3D: h(r,t), one run', \\\n"
+     << "     '' using (strcol(2) eq 'ndt' && $3 == 3 && $7 == 5 ? $13 : 1/0):16 with linespoints pt 8 ps 1.3 title 'NDT 3D (20-400 cells): h(r,t)'\n";
+  gp.close();
+  const std::string command = "gnuplot '" + script + "'";
+  if (std::system(command.c_str()) != 0) std::fprintf(stderr, "gnuplot failed on %s\n", script.c_str());
+}
+
+void print_table(const std::vector<Row>& rows) {
+  std::printf("| fidelity | runs | grains | steps | CPU s/run | wall s/run | h L2 (mean) | h L2 (one run) | c | mu "
+              "| c err (pooled) | mu err (pooled) | c err (one run) | mu err (one run) |\n");
+  std::printf("|---|---|---|---|---|---|---|---|---|---|---|---|---|---|\n");
+  for (const Row& r : rows) {
+    std::printf("| %s | %zu | %.0f | %.0f | %.4g | %.4g | %.3f | %.3f | %.4f | %.4f | %.3f | %.3f | %.3f | %.3f |\n",
+                r.label.c_str(), r.runs.size(), r.mean(&RunRecord::grains), r.mean(&RunRecord::steps), r.mean_cpu(),
+                r.mean_wall(), r.h_l2_mean, r.h_l2_run, r.c, r.mu, r.c_err_mean, r.mu_err_mean, r.c_err_run,
+                r.mu_err_run);
+  }
 }
 
 }  // namespace
 
 int main(int argc, char** argv) try {
-  std::string preset_name = "paper-2d";
-  std::vector<std::string> assignments = {"ndt_c=0.1", "ndt_mu=0.45"};
-  for (int i = 1; i + 1 < argc; i += 2) {
+  unsigned seeds = 2, reference_seeds = 3;
+  std::string csv_path = "speed_vs_error.csv", plot_path;
+  bool smoke = false, replot = false;
+  for (int i = 1; i < argc; ++i) {
     const std::string flag = argv[i];
-    if (flag == "--preset") {
-      preset_name = argv[i + 1];
-    } else if (flag == "--set") {
-      assignments.emplace_back(argv[i + 1]);
+    auto value = [&]() -> std::string {
+      if (i + 1 >= argc) throw std::invalid_argument(flag + " needs a value");
+      return argv[++i];
+    };
+    if (flag == "--seeds") {
+      seeds = static_cast<unsigned>(std::stoul(value()));
+    } else if (flag == "--reference-seeds") {
+      reference_seeds = static_cast<unsigned>(std::stoul(value()));
+    } else if (flag == "--csv") {
+      csv_path = value();
+    } else if (flag == "--plot") {
+      plot_path = value();
+    } else if (flag == "--smoke") {
+      smoke = true;
+    } else if (flag == "--replot") {
+      replot = true;
     } else {
-      throw std::invalid_argument("unknown option " + flag + " (use --preset NAME, --set key=value)");
+      throw std::invalid_argument("unknown option " + flag +
+                                  " (use --seeds N, --reference-seeds N, --csv FILE, --plot FILE.png, --smoke, --replot)");
     }
   }
-  proto::JobSpec spec = job::preset(preset_name);
-  job::set_field(spec, "model", "ndt");
-  for (const auto& a : assignments) job::apply_assignment(spec, a);
-  job::validate(spec);
-  const ndt::Problem problem = ndt::problem_from_spec(spec);
+  if (replot) {
+    write_plot(plot_path.empty() ? "speed_vs_error.png" : plot_path, csv_path);
+    return 0;
+  }
+  if (seeds < 1 || reference_seeds < 2) throw std::invalid_argument("need --seeds >= 1, --reference-seeds >= 2");
+  const Stopwatch total;
+  std::vector<Row> rows;
+  constexpr unsigned kReferenceFirstSeed = 101;
 
-  const Fidelity finest{3200, 0.3125e-3};
-  const Timed reference = run(problem, finest);
-  std::printf("# continuum model, preset %s, dimension %u, c = %g, mu = %g, v_vib = %.4g mm/s, "
-              "R = %g mm, %g s\n",
-              preset_name.c_str(), spec.dimension(), spec.ndt_c(), spec.ndt_mu(),
-              problem.law.v_vib_mm_s, spec.disk_radius_mm(), spec.duration_s());
-  std::printf("# reference: %zu cells, dt %.3g ms, %.3f s wall\n", finest.cells,
-              finest.time_step_s * 1e3, reference.wall.count());
-  std::printf("| model | cells | dt (ms) | wall (ms) | L2 error h(r,t) | fitted c | fitted mu |\n");
-  std::printf("|---|---|---|---|---|---|---|\n");
-  for (std::size_t cells : {20, 40, 80, 160, 400, 800}) {
-    for (double dt_ms : {20.0, 5.0, 1.25}) {
-      const Timed t = run(problem, {cells, dt_ms * 1e-3});
-      const auto fit = fitted_law(spec, t.solution.profiles, problem.law.v_vib_mm_s);
-      std::printf("| ndt | %zu | %g | %.2f | %.3e | %.4f | %.4f |\n", cells, dt_ms,
-                  t.wall.count() * 1e3, relative_l2(t.solution.profiles, reference.solution.profiles),
-                  parameter(fit, "c"), parameter(fit, "mu"));
-    }
+  // 2D block.
+  const proto::JobSpec s2 = scene_2d(smoke);
+  std::fprintf(stderr, "2D DEM (R = %g mm, %g s)\n", s2.disk_radius_mm(), s2.duration_s());
+  rows.push_back(dem_row(s2, 40, 1e4, kReferenceFirstSeed, reference_seeds));
+  const std::size_t ref2 = 0;
+  rows.push_back(dem_row(s2, 20, 1e4, 1, seeds));
+  rows.push_back(dem_row(s2, 10, 1e4, 1, seeds));
+  rows.push_back(dem_row(s2, 20, 1e5, 1, seeds));
+  const PooledLaw law2 = pooled_law(pointers(rows[ref2].runs), s2);
+  std::fprintf(stderr, "2D reference pooled fit: c = %.4f, mu = %.4f%s\n", law2.c, law2.mu,
+               law2.mu_fixed ? " (free fit failed: mu fixed to the repose slope)" : "");
+  if (usable(law2)) {
+    const ndt::SampledProfile start2 = mean_profile_at(rows[ref2], 0);
+    for (unsigned cells : {20u, 40u, 80u, 160u, 400u}) rows.push_back(ndt_row(s2, law2, start2, "t0", cells, 5.0));
+    rows.push_back(ndt_row(s2, law2, start2, "t0", 160, 1.25));
+  } else {
+    std::fprintf(stderr, "2D reference gave no usable c and mu: no continuum rows\n");
   }
+
+  // 3D block: its own reference (dt = t_col/20).
+  const proto::JobSpec s3 = scene_3d(smoke);
+  std::fprintf(stderr, "3D DEM (R = %g mm, %g s)\n", s3.disk_radius_mm(), s3.duration_s());
+  rows.push_back(dem_row(s3, 20, 1e4, kReferenceFirstSeed, reference_seeds > 2 ? 2 : reference_seeds));
+  const std::size_t ref3 = rows.size() - 1;
+  const PooledLaw law3 = pooled_law(pointers(rows[ref3].runs), s3);
+  std::fprintf(stderr, "3D reference pooled fit: c = %.4f, mu = %.4f%s\n", law3.c, law3.mu,
+               law3.mu_fixed ? " (free fit failed: mu fixed to the repose slope)" : "");
+  if (usable(law3)) {
+    const ndt::SampledProfile start3 = mean_profile_at(rows[ref3], 0);
+    for (unsigned cells : {20u, 80u, 400u}) rows.push_back(ndt_row(s3, law3, start3, "t0", cells, 5.0));
+  }
+
+  for (Row& row : rows) compare(row, row.dimension == 2 ? rows[ref2] : rows[ref3], row.dimension == 2 ? s2 : s3);
+
+  std::printf("# speed against error: 2D pile R = %g mm, %g s (reference: DEM dt = t_col/40, k_n = 1e4, %u seeds); "
+              "3D pile R = %g mm, %g s (reference: its DEM dt = t_col/20 runs)\n",
+              s2.disk_radius_mm(), s2.duration_s(), reference_seeds, s3.disk_radius_mm(), s3.duration_s());
+  std::printf("# 2D reference pooled c = %.4f, mu = %.4f%s; 3D pooled c = %.4f, mu = %.4f%s "
+              "(3D against 2D: c %+.1f %%, mu %+.1f %%)\n",
+              law2.c, law2.mu, law2.mu_fixed ? " (mu fixed)" : "", law3.c, law3.mu, law3.mu_fixed ? " (mu fixed)" : "",
+              100.0 * (law3.c - law2.c) / law2.c, 100.0 * (law3.mu - law2.mu) / law2.mu);
+  print_table(rows);
+  write_csv(csv_path, rows);
+  std::printf("# table written to %s\n", csv_path.c_str());
+  if (!plot_path.empty()) {
+    write_plot(plot_path, csv_path);
+    std::printf("# plot written to %s\n", plot_path.c_str());
+  }
+  const Timing t = total.elapsed();
+  std::printf("# whole benchmark: %.0f s CPU, %.0f s wall\n", t.cpu_s, t.wall_s);
   return 0;
 } catch (const std::exception& e) {
   std::cerr << "bench_speed_vs_error: " << e.what() << "\n";

@@ -1,0 +1,165 @@
+// The cost/error model of `pileflow plan` (core/job/plan.h): its arithmetic against hand
+// computation, the CSV it reads, and that the choice is the cheapest fidelity that meets
+// the tolerance.
+#include <cmath>
+#include <fstream>
+#include <numbers>
+#include <sstream>
+
+#include <gtest/gtest.h>
+
+#include "core/job/plan.h"
+#include "core/job/spec.h"
+
+namespace pileflow::job {
+namespace {
+
+// E[D^2] and E[D^3] for D uniform on [a, b], written as the factored polynomials.
+double mean_square(double a, double b) { return (a * a + a * b + b * b) / 3.0; }
+double mean_cube(double a, double b) { return (a + b) * (a * a + b * b) / 4.0; }
+
+TEST(PlanCost, GrainsOfTriangleAndCone) {
+  const proto::JobSpec s2 = preset("small-2d");  // R 10 mm, slope 0.6, fill 0.75, d 0.5
+  const double a = 0.5 / std::sqrt(2.0), b = 0.5;
+  const double n2 = 0.75 * (10.0 * 10.0 * 0.6) / (std::numbers::pi / 4.0 * mean_square(a, b));
+  EXPECT_NEAR(estimated_grains(s2), n2, 1e-9 * n2);
+  EXPECT_NEAR(n2, 311.5, 0.1);  // the DEM filled 313 grains for this preset
+
+  const proto::JobSpec s3 = preset("small-3d");  // R 5 mm, fill 0.55
+  const double n3 = 0.55 * (std::numbers::pi * 125.0 * 0.6 / 3.0) / (std::numbers::pi / 6.0 * mean_cube(a, b));
+  EXPECT_NEAR(estimated_grains(s3), n3, 1e-9 * n3);
+  EXPECT_NEAR(n3, 1031.0, 1.0);  // the DEM filled 1026
+}
+
+TEST(PlanCost, TimeStepFromCollisionTime) {
+  proto::JobSpec s = preset("small-2d");
+  // t_col = pi / omega with omega^2 = 2 k - eta^2 and e = exp(-eta t_col) (m = 1) gives
+  // t_col = sqrt(pi^2 + ln(e)^2) / sqrt(2 k); time unit sqrt(d/g).
+  const double unit = std::sqrt(0.5 / 9800.0);
+  const double ln_e = std::log(0.8);
+  const double t_col = std::sqrt(std::numbers::pi * std::numbers::pi + ln_e * ln_e) / std::sqrt(2.0 * 1e4);
+  EXPECT_NEAR(t_col, 0.0223, 1e-4);  // SPEC §3
+  EXPECT_NEAR(dem_time_step_s(s), t_col * unit / 20.0, 1e-12);
+  s.set_dt_fraction(40.0);
+  s.set_stiffness_kn(1e5);
+  const double t_col_stiff = std::sqrt(std::numbers::pi * std::numbers::pi + ln_e * ln_e) / std::sqrt(2.0 * 1e5);
+  EXPECT_NEAR(dem_time_step_s(s), t_col_stiff * unit / 40.0, 1e-12);
+  // settle 0.4 s + ramp 0.25 s + 1 s.
+  EXPECT_NEAR(dem_steps(s, 0.4), 1.65 / (t_col_stiff * unit / 40.0), 1e-6);
+}
+
+TEST(PlanCost, ContinuumStepsDivideEachFrame) {
+  proto::JobSpec s = preset("small-2d");  // 1 s at 50 Hz: 50 intervals of 20 ms, 4 steps of 5 ms each
+  EXPECT_DOUBLE_EQ(ndt_steps(s), 200.0);
+  s.set_sample_rate_hz(30.0);  // 33.3 ms intervals: 7 steps of 4.76 ms
+  EXPECT_DOUBLE_EQ(ndt_steps(s), 210.0);
+  s.set_duration_s(5.0);
+  s.set_sample_rate_hz(50.0);
+  EXPECT_DOUBLE_EQ(ndt_steps(s), 1000.0);
+}
+
+const char* kTable = R"csv(# a made-up table
+label,model,dimension,dt_fraction,stiffness_kn,cells,ndt_dt_ms,initial,runs,grains,steps,settle_s,cpu_s,wall_s,h_l2_mean,h_l2_run,c,mu,c_err_mean,mu_err_mean,c_err_run,mu_err_run
+a,dem,2,40,10000,,,,3,700,400000,0.5,20,30,0,0.10,0.03,0.3,0,0,0.30,0.05
+b,dem,2,20,10000,,,,2,700,200000,0.3,8,9,0.02,0.12,0.03,0.3,0.01,0.01,0.40,0.06
+c,dem,2,10,10000,,,,2,700,100000,0.4,5,6,0.05,0.20,0.03,0.3,0.1,0.1,0.50,0.20
+d,dem,3,20,10000,,,,2,3000,100000,0.2,30,40,0,0.15,0.03,0.3,0,0,0.6,0.3
+e,ndt,2,,,80,5,t0,1,0,200,,0.002,0.002,0.09,0.09,0.03,0.3,0.01,0.01,0.01,0.01
+f,ndt,2,,,400,5,t0,1,0,200,,0.008,0.008,0.08,0.08,0.03,0.3,0.01,0.01,0.01,0.01
+g,ndt,2,,,160,1.25,t0,1,0,800,,0.02,0.02,0.07,0.07,0.03,0.3,0.01,0.01,0.01,0.01
+)csv";
+
+TEST(PlanTable, RatesAreTotalsOverRows) {
+  const PlanModel m = plan_model_from_csv(kTable);
+  ASSERT_EQ(m.fidelities.size(), 6u);  // g (1.25 ms) is not a JobSpec fidelity
+  // 2D: (3*700*4e5 + 2*700*2e5 + 2*700*1e5) / (3*20 + 2*8 + 2*5)
+  EXPECT_NEAR(m.rates.dem_grain_steps_per_s_2d, (8.4e8 + 2.8e8 + 1.4e8) / 86.0, 1e-6);
+  EXPECT_NEAR(m.rates.dem_grain_steps_per_s_3d, 2.0 * 3000 * 1e5 / 60.0, 1e-6);
+  EXPECT_NEAR(m.rates.ndt_cell_steps_per_s, (80.0 * 200 + 400.0 * 200) / 0.010, 1e-6);
+  EXPECT_NEAR(m.rates.dem_settle_s, (3 * 0.5 + 2 * 0.3 + 2 * 0.4 + 2 * 0.2) / 9.0, 1e-12);
+  EXPECT_EQ(m.fidelities[0].dt_fraction, 40.0);
+  EXPECT_EQ(m.fidelities[4].cells, 80u);
+  EXPECT_DOUBLE_EQ(m.fidelities[1].c_error, 0.40);
+}
+
+TEST(PlanTable, MalformedRowNamesItsLine) {
+  const std::string bad = std::string(kTable) + "h,dem,4,20,1e4,,,,1,1,1,0,1,1,0,0,0,0,0,0,0,0\n";
+  try {
+    plan_model_from_csv(bad);
+    FAIL() << "a dimension 4 row was accepted";
+  } catch (const std::invalid_argument& e) {
+    EXPECT_NE(std::string(e.what()).find("line 10"), std::string::npos) << e.what();
+  }
+  EXPECT_THROW(plan_model_from_csv("model,dimension\ndem,2\n"), std::invalid_argument);
+}
+
+TEST(PlanChoice, CheapestMeetingTolerance) {
+  const PlanModel m = plan_model_from_csv(kTable);
+  const proto::JobSpec spec = preset("small-2d");
+  const Plan p = make_plan(spec, PlanQuantity::profile, 0.15, m);
+  ASSERT_EQ(p.estimates.size(), 5u);  // the 3D row is left out
+  // DEM at t_col/20: grains * (settle + ramp + duration) / dt / rate.
+  const auto& dem20 = p.estimates[1];
+  EXPECT_EQ(dem20.label, "dem dt=t_col/20 kn=1e4");
+  const double dt = dem_time_step_s(spec);
+  const double expected_work = estimated_grains(spec) * (m.rates.dem_settle_s + 0.25 + 1.0) / dt;
+  EXPECT_NEAR(dem20.work, expected_work, 1e-6 * expected_work);
+  EXPECT_NEAR(dem20.wall_s, expected_work / m.rates.dem_grain_steps_per_s_2d, 1e-9);
+  // NDT at 80 cells: 80 * 200 cell-steps.
+  EXPECT_EQ(p.estimates[3].label, "ndt 80 cells");
+  EXPECT_NEAR(p.estimates[3].wall_s, 80.0 * 200.0 / m.rates.ndt_cell_steps_per_s, 1e-15);
+  // Errors 0.10, 0.12, 0.20, 0.09, 0.08: the cheapest at or under 0.15 is NDT 80 cells.
+  ASSERT_TRUE(p.choice.has_value());
+  EXPECT_EQ(p.estimates[*p.choice].label, "ndt 80 cells");
+
+  // 0.085: only the 400-cell grid (0.08) qualifies.
+  const Plan tight = make_plan(spec, PlanQuantity::profile, 0.085, m);
+  ASSERT_TRUE(tight.choice.has_value());
+  EXPECT_EQ(tight.estimates[*tight.choice].label, "ndt 400 cells");
+  // Below every error: nothing.
+  EXPECT_FALSE(make_plan(spec, PlanQuantity::profile, 0.01, m).choice.has_value());
+}
+
+TEST(PlanChoice, ContinuumCannotAnswerForCOrMu) {
+  const PlanModel m = plan_model_from_csv(kTable);
+  const proto::JobSpec spec = preset("small-2d");
+  const Plan p = make_plan(spec, PlanQuantity::c, 0.45, m);
+  for (const auto& e : p.estimates) EXPECT_EQ(e.applicable, e.fidelity.model == proto::MODEL_DEM) << e.label;
+  // c errors 0.30 (t_col/40), 0.40 (t_col/20), 0.50: within 0.45 the cheaper is t_col/20.
+  ASSERT_TRUE(p.choice.has_value());
+  EXPECT_EQ(p.estimates[*p.choice].label, "dem dt=t_col/20 kn=1e4");
+  const Plan mu = make_plan(spec, PlanQuantity::mu, 0.3, m);
+  ASSERT_TRUE(mu.choice.has_value());
+  EXPECT_EQ(mu.estimates[*mu.choice].label, "dem dt=t_col/10 kn=1e4");
+}
+
+TEST(PlanChoice, ThreeDimensionalJobUsesItsRows) {
+  const PlanModel m = plan_model_from_csv(kTable);
+  const proto::JobSpec spec = preset("small-3d");
+  const Plan p = make_plan(spec, PlanQuantity::profile, 1.0, m);
+  ASSERT_EQ(p.estimates.size(), 1u);
+  EXPECT_NEAR(p.estimates[0].wall_s,
+              estimated_grains(spec) * dem_steps(spec, m.rates.dem_settle_s) / m.rates.dem_grain_steps_per_s_3d, 1e-9);
+}
+
+TEST(PlanTable, BuiltInMatchesBenchmarkFile) {
+  std::ifstream in(std::string(PILEFLOW_SOURCE_DIR) + "/bench/speed_vs_error.csv");
+  ASSERT_TRUE(in) << "bench/speed_vs_error.csv is missing";
+  std::ostringstream text;
+  text << in.rdbuf();
+  const PlanModel file = plan_model_from_csv(text.str());
+  const PlanModel built_in = default_plan_model();
+  ASSERT_EQ(file.fidelities.size(), built_in.fidelities.size());
+  ASSERT_FALSE(file.fidelities.empty());
+  EXPECT_DOUBLE_EQ(file.rates.dem_grain_steps_per_s_2d, built_in.rates.dem_grain_steps_per_s_2d);
+  EXPECT_DOUBLE_EQ(file.rates.ndt_cell_steps_per_s, built_in.rates.ndt_cell_steps_per_s);
+  EXPECT_DOUBLE_EQ(file.rates.dem_settle_s, built_in.rates.dem_settle_s);
+  for (std::size_t i = 0; i < file.fidelities.size(); ++i) {
+    EXPECT_EQ(file.fidelities[i].cells, built_in.fidelities[i].cells);
+    EXPECT_DOUBLE_EQ(file.fidelities[i].dt_fraction, built_in.fidelities[i].dt_fraction);
+    EXPECT_DOUBLE_EQ(file.fidelities[i].profile_error, built_in.fidelities[i].profile_error);
+  }
+}
+
+}  // namespace
+}  // namespace pileflow::job
