@@ -1,0 +1,154 @@
+// `pileflow run --calibrated-from DIR` and `pileflow plan` as a user calls them: the real
+// binary (skipped when this build has not made it), on a hand-written source job.
+#include <unistd.h>
+
+#include <array>
+#include <cmath>
+#include <cstdio>
+#include <filesystem>
+#include <fstream>
+#include <sstream>
+
+#include <gtest/gtest.h>
+#include <nlohmann/json.hpp>
+
+#include "core/job/plan.h"
+#include "core/job/spec.h"
+
+namespace {
+
+namespace fs = std::filesystem;
+
+struct Ran {
+  int status;
+  std::string out;
+};
+
+Ran shell(const std::string& command) {
+  std::string out;
+  FILE* pipe = popen((command + " 2>&1").c_str(), "r");
+  std::array<char, 4096> buf{};
+  while (std::fgets(buf.data(), buf.size(), pipe) != nullptr) out += buf.data();
+  const int status = pclose(pipe);
+  return {WEXITSTATUS(status), out};
+}
+
+const std::string kBinary = std::string(PILEFLOW_BUILD_DIR) + "/pileflow";
+
+class CalibratedRun : public ::testing::Test {
+ protected:
+  void SetUp() override {
+    if (!fs::exists(kBinary)) GTEST_SKIP() << kBinary << " is not built";
+    dir_ = fs::temp_directory_path() / ("pileflow_calibrated_" + std::to_string(::getpid()));
+    fs::create_directories(dir_ / "source");
+    // A settled 2D pile on the small-2d grid: h = 0.3 (10 mm - r) at r = 0.25, 0.75, ... 9.75.
+    std::ofstream csv(dir_ / "source" / "settled_profile.csv");
+    csv << "# pileflow-profiles v1\n# geometry: planar\n# pixel_pitch_mm: 0.5\n# first_pixel_r_mm: 0.25\n"
+           "# frame_rate_hz: 50\n# amplitude_mm: 0.04\n# frequency_hz: 200\n# grain_diameter_mm: 0.5\n"
+           "# repose_slope: 0.35\n# disk_radius_mm: 10\nt_s";
+    for (int i = 0; i < 20; ++i) csv << ",h_" << i;
+    csv << "\n0";
+    for (int i = 0; i < 20; ++i) csv << "," << 0.3 * (10.0 - (0.25 + 0.5 * i));
+    csv << "\n";
+  }
+  void TearDown() override {
+    if (!dir_.empty()) fs::remove_all(dir_);
+  }
+  void write_summary(const std::string& model, const std::string& fits) {
+    std::ofstream(dir_ / "source" / "summary.json")
+        << R"({"model": ")" << model << R"(", "dimension": 2, "repose_slope": 0.35, "v_vib_mm_s": 50.27, "fits": )"
+        << fits << "}\n";
+  }
+  std::string source() const { return (dir_ / "source").string(); }
+  fs::path dir_;
+};
+
+TEST_F(CalibratedRun, TakesTheFreeFit) {
+  write_summary("dem", R"({"c": 0.08, "mu": 0.42, "c_mu_fixed": 0.05})");
+  const Ran r = shell(kBinary + " run --preset small-2d --calibrated-from " + source() + " --json");
+  ASSERT_EQ(r.status, 0) << r.out;
+  const auto s = nlohmann::json::parse(r.out);
+  EXPECT_EQ(s["model"], "ndt");
+  EXPECT_EQ(s["calibrated_from"]["fit"], "ndt_bulk");
+  EXPECT_DOUBLE_EQ(s["calibrated_from"]["c"].get<double>(), 0.08);
+  EXPECT_DOUBLE_EQ(s["calibrated_from"]["mu"].get<double>(), 0.42);
+  EXPECT_DOUBLE_EQ(s["repose_slope"].get<double>(), 0.42);  // the continuum run reports its mu
+}
+
+TEST_F(CalibratedRun, FallsBackToMuFixedAtTheReposeSlope) {
+  write_summary("dem", R"({"c": null, "mu": null, "c_mu_fixed": 0.05})");
+  const Ran r = shell(kBinary + " run --preset small-2d --calibrated-from " + source() + " --json");
+  ASSERT_EQ(r.status, 0) << r.out;
+  const auto s = nlohmann::json::parse(r.out);
+  EXPECT_EQ(s["calibrated_from"]["fit"], "ndt_bulk_mu_fixed");
+  EXPECT_DOUBLE_EQ(s["calibrated_from"]["c"].get<double>(), 0.05);
+  EXPECT_DOUBLE_EQ(s["calibrated_from"]["mu"].get<double>(), 0.35);
+}
+
+TEST_F(CalibratedRun, StartsFromTheSettledProfile) {
+  write_summary("dem", R"({"c": 0.08, "mu": 0.42})");
+  const fs::path out = dir_ / "out";
+  const Ran r = shell(kBinary + " run --preset small-2d --set ndt_initial=job:source --calibrated-from " + source() +
+                      " --out " + out.string() + " --json");
+  ASSERT_EQ(r.status, 0) << r.out;
+  std::ifstream in(out / "profiles.csv");
+  std::string line;
+  std::vector<double> first;
+  bool header = false;
+  while (std::getline(in, line)) {
+    if (line.empty() || line[0] == '#') continue;
+    if (!header) {
+      header = true;
+      continue;
+    }
+    std::stringstream cells(line);
+    std::string cell;
+    std::getline(cells, cell, ',');
+    EXPECT_EQ(std::stod(cell), 0.0);
+    while (std::getline(cells, cell, ',')) first.push_back(std::stod(cell));
+    break;
+  }
+  ASSERT_EQ(first.size(), 20u);
+  // Linear samples are reproduced exactly on every bin but the first, where the profile is
+  // flat (2.925) inside the first sample and linear beyond it: (2.925 + 0.3 (10 - 0.375)) / 2.
+  EXPECT_NEAR(first[0], (2.925 + 2.8875) / 2.0, 1e-9);
+  for (std::size_t i = 1; i < first.size(); ++i) EXPECT_NEAR(first[i], 0.3 * (10.0 - (0.25 + 0.5 * i)), 1e-9) << i;
+}
+
+TEST_F(CalibratedRun, RefusesWhatItCannotUse) {
+  write_summary("dem", R"({"c": 0.08, "mu": 0.42})");
+  const Ran both = shell(kBinary + " run --preset small-2d --set ndt_c=0.1 --calibrated-from " + source());
+  EXPECT_NE(both.status, 0);
+  EXPECT_NE(both.out.find("do not --set them too"), std::string::npos) << both.out;
+  const Ran other_dimension = shell(kBinary + " run --preset small-3d --calibrated-from " + source());
+  EXPECT_NE(other_dimension.status, 0);
+  EXPECT_NE(other_dimension.out.find("2D and this one 3D"), std::string::npos) << other_dimension.out;
+  write_summary("ndt", R"({"c": 0.08, "mu": 0.42})");
+  const Ran not_dem = shell(kBinary + " run --preset small-2d --calibrated-from " + source());
+  EXPECT_NE(not_dem.status, 0);
+  EXPECT_NE(not_dem.out.find("come from a DEM job"), std::string::npos) << not_dem.out;
+  write_summary("dem", R"({"c": null, "mu": null, "c_mu_fixed": null})");
+  const Ran no_fit = shell(kBinary + " run --preset small-2d --calibrated-from " + source());
+  EXPECT_NE(no_fit.status, 0);
+  EXPECT_NE(no_fit.out.find("gave no c and mu"), std::string::npos) << no_fit.out;
+}
+
+TEST(PlanCli, PrintsTheChoiceOfTheModel) {
+  if (!fs::exists(kBinary)) GTEST_SKIP() << kBinary << " is not built";
+  const Ran r = shell(kBinary + " plan --preset paper-2d --tolerance 0.3 --json");
+  ASSERT_EQ(r.status, 0) << r.out;
+  const auto s = nlohmann::json::parse(r.out);
+  const auto plan = pileflow::job::make_plan(pileflow::job::preset("paper-2d"), pileflow::job::PlanQuantity::profile,
+                                             0.3, pileflow::job::default_plan_model());
+  ASSERT_TRUE(plan.choice.has_value());
+  EXPECT_EQ(s["choice"], plan.estimates[*plan.choice].label);
+  ASSERT_EQ(s["fidelities"].size(), plan.estimates.size());
+  const Ran c = shell(kBinary + " plan --preset paper-2d --quantity c --tolerance 0.01 --json");
+  ASSERT_EQ(c.status, 0) << c.out;
+  EXPECT_TRUE(nlohmann::json::parse(c.out)["choice"].is_null());
+  const Ran bad = shell(kBinary + " plan --preset paper-2d --quantity slope");
+  EXPECT_NE(bad.status, 0);
+  EXPECT_NE(bad.out.find("allowed profile, c, mu"), std::string::npos) << bad.out;
+}
+
+}  // namespace
