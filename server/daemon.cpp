@@ -1,6 +1,12 @@
 #include "server/daemon.h"
 
+#include <fcntl.h>
+#include <sys/file.h>
+#include <unistd.h>
+
+#include <cerrno>
 #include <chrono>
+#include <cstring>
 #include <iostream>
 #include <regex>
 #include <stdexcept>
@@ -34,9 +40,6 @@ class Loop {
         checkpoints_(config.database.string() + ".checkpoints"),
         pool_(config.workers),
         router_(context, zmq::socket_type::router) {
-    for (auto id : store_.recover_after_crash()) {
-      std::cerr << "pileflowd: job " << id << " was running when the daemon stopped; it resumes\n";
-    }
     if (config.users) {
       zap_.emplace(context, zmq::socket_type::rep);
       zap_->bind(std::string(protocol::kZapEndpoint));  // before any client can connect
@@ -47,6 +50,12 @@ class Loop {
     router_.set(zmq::sockopt::linger, 0);
     router_.set(zmq::sockopt::maxmsgsize, kMaxRequestBytes);
     router_.bind(config.endpoint);
+    // Bound and holding the store lock: whatever is still marked running was running
+    // when a previous daemon died.
+    for (auto id : store_.recover_after_crash()) {
+      std::cerr << "pileflowd: job " << id << " was running when the daemon stopped; it resumes\n";
+    }
+    store_.fit_rows("");  // reads the succeeded jobs' fits once, so the first table is as fast as the rest
     store_.append_event(0, "daemon", "pileflowd listening on " + router_.get(zmq::sockopt::last_endpoint));
     std::cerr << "pileflowd: listening on " << router_.get(zmq::sockopt::last_endpoint) << ", store "
               << config.database.string() << " (schema " << store_.schema_version() << "), " << config.workers
@@ -170,6 +179,32 @@ void check_endpoint_allowed(const std::string& endpoint, bool have_users) {
   }
 }
 
+namespace {
+
+// One daemon per store: a second one would requeue the first one's running jobs. The
+// kernel drops the lock when the process ends, however it ends.
+class StoreLock {
+ public:
+  explicit StoreLock(const std::filesystem::path& database) : path_(database.string() + ".lock") {
+    fd_ = ::open(path_.c_str(), O_RDWR | O_CREAT | O_CLOEXEC, 0644);
+    if (fd_ < 0) throw std::runtime_error("cannot open " + path_ + ": " + std::strerror(errno));
+    if (::flock(fd_, LOCK_EX | LOCK_NB) != 0) {
+      ::close(fd_);
+      throw std::runtime_error("another pileflowd is using the store " + database.string() + " (" + path_ +
+                               " is locked); stop it first or give another --db");
+    }
+  }
+  ~StoreLock() { ::close(fd_); }
+  StoreLock(const StoreLock&) = delete;
+  StoreLock& operator=(const StoreLock&) = delete;
+
+ private:
+  std::string path_;
+  int fd_ = -1;
+};
+
+}  // namespace
+
 void serve(const DaemonConfig& config, const std::atomic<bool>& stop) {
   check_endpoint_allowed(config.endpoint, config.users.has_value());
   if (config.users && !config.server_keys) {
@@ -178,6 +213,7 @@ void serve(const DaemonConfig& config, const std::atomic<bool>& stop) {
   if (config.workers < 1) throw std::invalid_argument("--workers must be at least 1");
   if (config.threads_per_job < 1) throw std::invalid_argument("--threads-per-job must be at least 1");
   if (config.database.has_parent_path()) std::filesystem::create_directories(config.database.parent_path());
+  const StoreLock lock(config.database);
   zmq::context_t context;
   Loop loop(config, context);
   loop.run(stop);

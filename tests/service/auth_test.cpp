@@ -92,6 +92,15 @@ TEST(Service, RefusesNonLoopbackWithoutUsers) {
                                                             "tcp://0.0.0.0:" + std::to_string(free_loopback_port())});
   EXPECT_EQ(result.exit_code, 1);
   EXPECT_NE(result.err.find("refusing to bind"), std::string::npos) << result.err;
+  // A second daemon on a store in use is refused, and leaves the first one's jobs alone.
+  {
+    Daemon first(dir);
+    const auto second = run_program(build_path("pileflowd"), {"--db", first.database().string(), "--endpoint",
+                                                              "tcp://127.0.0.1:" + std::to_string(free_loopback_port())});
+    EXPECT_EQ(second.exit_code, 1);
+    EXPECT_NE(second.err.find("another pileflowd"), std::string::npos) << second.err;
+    EXPECT_TRUE(first.alive());
+  }
   const auto no_key = run_program(build_path("pileflowd"), {"--db", (dir / "s.sqlite").string(), "--users",
                                                             (dir / "missing").string()});
   EXPECT_EQ(no_key.exit_code, 1);

@@ -1,6 +1,7 @@
 // submit -> watch -> results -> table -> export -> plot against a real pileflowd, in 2D and
 // 3D; identical specs; sweeps; fair share.
 #include <filesystem>
+#include <fstream>
 
 #include <gtest/gtest.h>
 
@@ -99,6 +100,14 @@ TEST(Service, IdenticalSpecAndSweepAndFairShare) {
   EXPECT_TRUE(one["existed"].get<bool>());
   EXPECT_EQ(one["id"], sweep["ids"][0]);
 
+  // The same spec as a JSON file (as `show --json` prints it) is the same job.
+  {
+    const auto shown = daemon.client_json({"show", std::to_string(one["id"].get<std::int64_t>())});
+    std::ofstream(dir / "spec.json") << shown["spec"].dump();
+    const auto from_file = daemon.client_json({"submit", "--spec", (dir / "spec.json").string()}, bob);
+    EXPECT_TRUE(from_file["existed"].get<bool>());
+    EXPECT_EQ(from_file["id"], one["id"]);
+  }
   // bob's single job is served right after alice's current one, not after her sweep.
   const auto bobs = daemon.client_json({"submit", "--preset", "small-2d", "--set", "duration_s=0.05", "--set", "seed=77"}, bob);
   const std::int64_t bob_id = bobs["id"];
