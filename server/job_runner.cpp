@@ -1,7 +1,6 @@
 #include "server/job_runner.h"
 
 #include <chrono>
-#include <cstdio>
 #include <iostream>
 
 #include "core/job/run.h"
@@ -11,12 +10,6 @@
 
 namespace pileflow::server {
 namespace {
-
-std::string describe_sim_time(double sim_time_s) {
-  char buffer[64];
-  std::snprintf(buffer, sizeof buffer, "%.3f s", sim_time_s);
-  return buffer;
-}
 
 // Stores a failure; if even that fails the job is left running and the next start of the
 // daemon requeues it.
@@ -52,8 +45,8 @@ void execute_job(Store& store, const CheckpointFiles& checkpoints, const proto::
     try {
       checkpoints.write(id, job.spec_hash(), bytes);
       store.append_event(id, "checkpoint",
-                         "saved " + std::to_string(bytes.size()) + " bytes to " + checkpoints.path(id).filename().string() + " at " +
-                             describe_sim_time(last_sim_time_s),
+                         "saved " + std::to_string(bytes.size()) + " bytes to " +
+                             checkpoints.path(id).filename().string(),
                          last_sim_time_s);
     } catch (const std::runtime_error& e) {
       store.append_event(id, "warning", std::string("checkpoint not written: ") + e.what(), last_sim_time_s);
