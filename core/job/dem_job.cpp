@@ -411,9 +411,9 @@ class Runner {
     if (!hooks_.checkpoint) return;
     const auto t = Clock::now();
     if (!now && t - last_checkpoint_ < checkpoint_every_) return;
+    // The receiver of the bytes logs where it put them.
     hooks_.checkpoint(encode(state_, hash_));
     last_checkpoint_ = t;
-    note("checkpoint", "checkpoint at t = " + std::to_string(lab_time(*state_.world, scale_)) + " s");
   }
 
   void note(const std::string& kind, const std::string& message) {

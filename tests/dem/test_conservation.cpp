@@ -40,6 +40,19 @@ void build_box(World& w, double half) {
   }
 }
 
+// Floor plus a pile filled at phi_init (SPEC §6) of the given flank slope.
+World small_pile(const WorldConfig& cfg, double radius, double slope, std::uint64_t seed) {
+  World w(cfg);
+  build_floor(w, radius);
+  Rng rng(seed);
+  FillSpec fill;
+  fill.radius = radius;
+  fill.slope = slope;
+  fill.packing_fraction = cfg.dimension == 2 ? 0.75 : 0.55;
+  fill_pile(w, fill, rng);
+  return w;
+}
+
 class Conservation : public ::testing::TestWithParam<int> {};
 
 TEST_P(Conservation, ElasticFrictionlessGasEnergyBounded) {
@@ -111,14 +124,7 @@ TEST_P(ShakenPile, StaysBoundedWithoutTunnelling) {
   cfg.skin = 0.3 + cfg.floor.max_excursion();
   const double radius = dim == 2 ? 15.0 : 6.0;
   cfg.removal_radius = radius;
-  World w(cfg);
-  build_floor(w, radius);
-  Rng rng(3);
-  FillSpec fill;
-  fill.radius = radius;
-  fill.slope = 0.6;
-  fill.packing_fraction = dim == 2 ? 0.75 : 0.55;
-  fill_pile(w, fill, rng);
+  World w = small_pile(cfg, radius, 0.6, 3);
   double worst_overlap = 0.0;
   while (w.time() < shaken.duration) {
     w.step();
@@ -159,14 +165,7 @@ TEST_P(Conservation, SettledPileStaysPut) {
   WorldConfig cfg = testing::config(dim, 1e4, 2.0 / 7.0, 0.8, 0.8, 20.0, 1.0);
   const double radius = dim == 2 ? 15.0 : 6.0;
   cfg.removal_radius = radius;
-  World w(cfg);
-  build_floor(w, radius);
-  Rng rng(5);
-  FillSpec fill;
-  fill.radius = radius;
-  fill.slope = 0.4;
-  fill.packing_fraction = dim == 2 ? 0.75 : 0.55;
-  fill_pile(w, fill, rng);
+  World w = small_pile(cfg, radius, 0.4, 5);
   w.advance_to(60.0);
   ASSERT_LT(w.kinetic_energy_per_free_grain(), 1e-5);
   const auto before = w.grains();
