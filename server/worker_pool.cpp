@@ -58,7 +58,7 @@ void WorkerPool::work() {
     {
       std::unique_lock lock(mutex_);
       wake_.wait(lock, [this] { return stopping_ || !pending_.empty(); });
-      // Jobs not yet begun stay queued in the store; only running ones need stopping.
+      // Jobs handed over but not begun are returned by shut_down() to be requeued.
       if (stopping_) return;
       assignment = std::move(pending_.front());
       pending_.pop_front();
