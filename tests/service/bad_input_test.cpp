@@ -17,7 +17,9 @@ proto::Reply send(const Daemon& daemon, const std::string& bytes) {
   const auto reply = raw_request(daemon.endpoint(), bytes);
   EXPECT_TRUE(reply.has_value()) << "no reply";
   proto::Reply parsed;
-  if (reply) EXPECT_TRUE(parsed.ParseFromString(*reply));
+  if (reply) {
+    EXPECT_TRUE(parsed.ParseFromString(*reply));
+  }
   EXPECT_EQ(parsed.protocol_version(), protocol::kVersion);
   return parsed;
 }

@@ -1,5 +1,6 @@
 // submit -> watch -> results -> table -> export -> plot against a real pileflowd, in 2D and
 // 3D; identical specs; sweeps; fair share.
+#include <algorithm>
 #include <filesystem>
 #include <fstream>
 
@@ -35,6 +36,11 @@ void end_to_end(const std::string& preset, const std::string& duration, std::siz
   std::set<std::string> kinds;
   for (const auto& e : events) kinds.insert(e["kind"].get<std::string>());
   for (const char* kind : {"state", "settled", "ramp_done"}) EXPECT_TRUE(kinds.count(kind)) << kind;
+
+  // --follow on a finished job prints the whole log, one JSON object a line, and stops.
+  const auto followed = daemon.client({"events", std::to_string(id), "--follow", "--json"});
+  EXPECT_EQ(followed.exit_code, 0) << followed.err;
+  EXPECT_EQ(static_cast<std::size_t>(std::count(followed.out.begin(), followed.out.end(), '\n')), events.size());
 
   const auto table = daemon.client_json({"table", "--by", "dimension,restitution"});
   ASSERT_EQ(table["rows"].size(), 1u);
