@@ -1,5 +1,7 @@
 // A job survives its daemon: after kill -9 and after SIGTERM it resumes from its last
 // checkpoint and ends with the state_hash and fits of an uninterrupted run.
+#include <thread>
+
 #include <gtest/gtest.h>
 
 #include "tests/service/harness.h"
@@ -67,6 +69,26 @@ TEST(Service, JobResumesAfterKill9AndAfterSigterm) {
   const auto stopped = wait_for_job(daemon, stopped_id);
   expect_same_result(stopped, reference);
   EXPECT_TRUE(has_event(daemon, stopped_id, "resumed"));
+  EXPECT_EQ(daemon.terminate(), 0);
+}
+
+TEST(Service, ClientRidesOutADaemonRestart) {
+  TempDir dir;
+  Daemon daemon(dir);
+  const std::int64_t id = daemon.client_json({"submit", "--preset", "small-2d", "--set", "duration_s=0.5", "--set",
+                                              "checkpoint_every_s=0.3"})["id"];
+  wait_for_event(daemon, id, "checkpoint", "saved");
+  // watch polls through the crash: its requests time out, it reopens its socket and
+  // asks again until the restarted daemon answers.
+  Background watch(build_path("pileflow"), {"watch", std::to_string(id), "--timeout", "1", "--retries", "10"},
+                   {{"PILEFLOW_ENDPOINT", daemon.endpoint()}});
+  std::this_thread::sleep_for(300ms);
+  daemon.kill9();
+  std::this_thread::sleep_for(1500ms);
+  daemon.restart();
+  const auto watched = watch.finish();
+  EXPECT_EQ(watched.exit_code, 0) << watched.err;
+  EXPECT_NE(watched.out.find("100.0% succeeded"), std::string::npos) << watched.out;
   EXPECT_EQ(daemon.terminate(), 0);
 }
 

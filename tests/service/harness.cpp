@@ -98,6 +98,37 @@ CommandResult run_program(const std::string& program, const std::vector<std::str
   return result;
 }
 
+Background::Background(const std::string& program, const std::vector<std::string>& args,
+                       const std::map<std::string, std::string>& env)
+    : capture_(std::make_unique<TempDir>()) {
+  pid_ = spawn(program, args, env, *capture_ / "out", *capture_ / "err");
+}
+
+Background::~Background() {
+  if (pid_ > 0) {
+    ::kill(pid_, SIGKILL);
+    ::waitpid(pid_, nullptr, 0);
+  }
+}
+
+CommandResult Background::finish(std::chrono::seconds timeout) {
+  CommandResult result;
+  const auto deadline = std::chrono::steady_clock::now() + timeout;
+  int status = 0;
+  while (::waitpid(pid_, &status, WNOHANG) != pid_) {
+    if (std::chrono::steady_clock::now() > deadline) {
+      ADD_FAILURE() << "still running after " << timeout.count() << " s";
+      return result;
+    }
+    std::this_thread::sleep_for(20ms);
+  }
+  pid_ = -1;
+  result.exit_code = WIFEXITED(status) ? WEXITSTATUS(status) : 128 + WTERMSIG(status);
+  result.out = read_file(*capture_ / "out");
+  result.err = read_file(*capture_ / "err");
+  return result;
+}
+
 std::string build_path(const std::string& name) { return std::string(PILEFLOW_BUILD_DIR) + "/" + name; }
 
 int free_loopback_port() {

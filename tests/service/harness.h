@@ -6,6 +6,7 @@
 #include <chrono>
 #include <filesystem>
 #include <map>
+#include <memory>
 #include <optional>
 #include <string>
 #include <vector>
@@ -38,6 +39,21 @@ struct CommandResult {
 // Runs a program to completion with stdout and stderr captured.
 CommandResult run_program(const std::string& program, const std::vector<std::string>& args,
                           const std::map<std::string, std::string>& env = {});
+
+// A program started now and collected later.
+class Background {
+ public:
+  Background(const std::string& program, const std::vector<std::string>& args,
+             const std::map<std::string, std::string>& env = {});
+  ~Background();
+  Background(const Background&) = delete;
+  Background& operator=(const Background&) = delete;
+  CommandResult finish(std::chrono::seconds timeout = 300s);
+
+ private:
+  std::unique_ptr<TempDir> capture_;
+  pid_t pid_ = -1;
+};
 
 std::string build_path(const std::string& name);
 int free_loopback_port();
