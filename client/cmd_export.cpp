@@ -157,6 +157,13 @@ class DataFile {
 
 std::string quoted(const std::string& s) { return "'" + s + "'"; }
 
+// Numbers in titles and legends: four significant digits.
+std::string label(double v) {
+  char buffer[40];
+  std::snprintf(buffer, sizeof buffer, "%.4g", v);
+  return buffer;
+}
+
 std::string header(const fs::path& png, const std::string& title, const std::string& x, const std::string& y) {
   return "set output " + quoted(png.string()) + "\nset title " + quoted(title) + "\nset xlabel " + quoted(x) +
          "\nset ylabel " + quoted(y) + "\nunset key\nset key top left\n";
@@ -186,7 +193,7 @@ std::vector<std::string> plot_job(const proto::Reply& reply, const fs::path& out
     return number(coefficient) + "*" + number(v_vib) + "/" + number(mu) + "**2 * x/(1-(x/" + number(mu) +
            ")**2)";
   };
-  std::string script = "set terminal pngcairo size 900,640\nset grid\n";
+  std::string script = "set terminal pngcairo noenhanced size 900,640\nset grid\n";
   std::vector<std::string> pngs;
   auto add = [&](const std::string& name) {
     pngs.push_back((out / name).string());
@@ -198,8 +205,8 @@ std::vector<std::string> plot_job(const proto::Reply& reply, const fs::path& out
                      "slope |grad h|", "v_bar (mm/s)");
     script += "plot " + quoted(bulk.path().string()) + " using 1:2 with points pt 7 title 'measured'";
     if (std::isfinite(c) && have_mu) {
-      script += ", [0:" + number(0.98 * mu) + "] " + ndt(c) + " with lines lw 2 title 'NDT c=" + number(c) +
-                " mu=" + number(mu) + "'";
+      script += ", [0:" + number(0.98 * mu) + "] " + ndt(c) + " with lines lw 2 title 'NDT c=" + label(c) +
+                " mu=" + label(mu) + "'";
     }
     script += "\n";
   }
@@ -208,7 +215,7 @@ std::vector<std::string> plot_job(const proto::Reply& reply, const fs::path& out
                      "slope |grad h|", "v_t0 (mm/s)");
     script += "plot " + quoted(surface.path().string()) + " using 1:2 with points pt 7 title 'measured'";
     if (std::isfinite(c0) && have_mu) {
-      script += ", [0:" + number(0.98 * mu) + "] " + ndt(c0) + " with lines lw 2 title 'NDT c0=" + number(c0) + "'";
+      script += ", [0:" + number(0.98 * mu) + "] " + ndt(c0) + " with lines lw 2 title 'NDT c0=" + label(c0) + "'";
     }
     script += "\n";
   }
@@ -216,7 +223,7 @@ std::vector<std::string> plot_job(const proto::Reply& reply, const fs::path& out
     script += header(add("h_s_over_h_vs_slope.png"), "fluidised layer, job " + std::to_string(job.id()),
                      "slope |grad h|", "h_s / h");
     script += "plot " + quoted(layer.path().string()) + " using 1:2 with points pt 7 title 'measured'";
-    if (std::isfinite(a)) script += ", " + number(a) + "*x with lines lw 2 title 'a=" + number(a) + "'";
+    if (std::isfinite(a)) script += ", " + number(a) + "*x with lines lw 2 title 'a=" + label(a) + "'";
     script += "\n";
   }
 
@@ -230,7 +237,7 @@ std::vector<std::string> plot_job(const proto::Reply& reply, const fs::path& out
     for (const auto& row : profiles.rows) {
       if (row[r] != current.first || row[t] != current.second) {
         current = {row[r], row[t]};
-        data.next_block("r=" + number(row[r]) + " mm, t=" + number(row[t]) + " s");
+        data.next_block("r=" + label(row[r]) + " mm, t=" + label(row[t]) + " s");
       }
       data.point({row[velocity], row[depth]});
     }
@@ -268,7 +275,7 @@ std::vector<std::string> plot_job(const proto::Reply& reply, const fs::path& out
       const std::size_t frame = k * (frames - 1) / (kSnapshots - 1);
       if (frame == previous) continue;
       previous = frame;
-      snapshot("t=" + number(lab.series.t_s[frame]) + " s", lab.series.h_mm[frame]);
+      snapshot("t=" + label(lab.series.t_s[frame]) + " s", lab.series.h_mm[frame]);
     }
     data.save();
     if (data.points() > 0) {
@@ -319,7 +326,7 @@ std::vector<std::string> plot_table(const nlohmann::json& table, const std::stri
   }
   data.save();
   const fs::path png = out / ("table_" + value + "_by_" + field + ".png");
-  std::string script = "set terminal pngcairo size 900,640\nset grid\nset offsets graph 0.05, graph 0.05, graph 0.05, graph 0.05\n";
+  std::string script = "set terminal pngcairo noenhanced size 900,640\nset grid\nset offsets graph 0.05, graph 0.05, graph 0.05, graph 0.05\n";
   if (!numeric) script += "set xtics (" + tics + ")\n";
   script += header(png, value + " against " + field + " (mean ± sd over replicates)", field, value);
   script += "plot " + quoted(data.path().string()) + " using 1:2:3 with yerrorbars pt 7 title " + quoted(value) + "\n";
