@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <numbers>
 #include <limits>
 #include <stdexcept>
 
@@ -33,6 +34,16 @@ std::size_t nearest_frame(const std::vector<double>& t_s, double t) {
   if (it == t_s.begin()) return 0;
   const auto after = static_cast<std::size_t>(it - t_s.begin());
   return (t - t_s[after - 1] <= t_s[after] - t) ? after - 1 : after;
+}
+
+double profile_volume(const ProfileGrid& grid, const std::vector<double>& h) {
+  double volume = 0.0;
+  for (std::size_t i = 0; i < h.size(); ++i) {
+    if (!std::isfinite(h[i])) continue;
+    const double width = grid.geometry == Geometry::planar ? 2.0 : 2.0 * std::numbers::pi * grid.r(i);
+    volume += h[i] * width * grid.pitch_mm;
+  }
+  return volume;
 }
 
 }  // namespace pileflow::analysis

@@ -164,6 +164,8 @@ std::string encode(const JobState& s, const std::string& hash) {
   out.put(r.settled);
   out.put(r.settle_time_s);
   out.put(r.grains_initial);
+  out.put(r.initial_grain_volume_mm3);
+  out.put_vector(r.removed_volume_at_sample_mm3);
   dem::WorldCodec::write(*s.world, out);
   return out.take();
 }
@@ -196,6 +198,8 @@ JobState decode(const std::string& bytes, const std::string& hash, int threads) 
   r.settled = in.get<bool>();
   r.settle_time_s = in.get<double>();
   r.grains_initial = in.get<std::uint64_t>();
+  r.initial_grain_volume_mm3 = in.get<double>();
+  r.removed_volume_at_sample_mm3 = in.get_vector<double>();
   s.world.emplace(dem::WorldCodec::read(in, threads));
   if (!in.done()) throw std::runtime_error("job checkpoint has trailing bytes");
   return s;
@@ -232,6 +236,11 @@ JobState build(const proto::JobSpec& spec, const RunOptions& options) {
   fill.min_diameter = spec.min_diameter_ratio();
   dem::fill_pile(*s.world, fill, rng);
   s.record.grains_initial = s.world->free_grain_count();
+  const double unit_volume = std::pow(spec.grain_diameter_mm(), spec.dimension());
+  for (std::size_t i = 0; i < s.world->grains().size(); ++i) {
+    if (s.world->grains().kind[i] != dem::GrainKind::free) continue;
+    s.record.initial_grain_volume_mm3 += s.world->grain_volume(s.world->grains().diameter[i]) * unit_volume;
+  }
   s.record.series.grid = profile_grid(spec);
   return s;
 }
@@ -359,6 +368,8 @@ class Runner {
       case ActionKind::sample:
         r.series.t_s.push_back(lab_time(world, scale_));
         r.series.h_mm.push_back(profile_now(world, spec_, scale_));
+        r.removed_volume_at_sample_mm3.push_back(world.removed().volume *
+                                                 std::pow(spec_.grain_diameter_mm(), spec_.dimension()));
         return;
       case ActionKind::window_start: {
         VelocityWindow w;

@@ -26,6 +26,8 @@ struct DemRecord {
   bool settled = false;                    // the kinetic-energy criterion was met
   double settle_time_s = 0.0;              // simulated time spent settling
   std::uint64_t grains_initial = 0;
+  double initial_grain_volume_mm3 = 0.0;   // all grains as filled (mm^2 in 2D)
+  std::vector<double> removed_volume_at_sample_mm3;  // cumulative, one per profile frame
   std::uint64_t grains_removed = 0;
   double removed_volume_mm3 = 0.0;         // mm^2 (area) in 2D
   std::uint64_t steps = 0;

@@ -66,6 +66,7 @@ void fill_outputs(const proto::JobSpec& spec, const analysis::ProfileSeries& ser
   s["grains_initial"] = r.grains_initial();
   s["grains_removed"] = r.grains_removed();
   s["removed_volume"] = summary.removed_volume;
+  if (!summary.mass_balance.is_null()) s["mass_balance"] = summary.mass_balance;
   s["repose_slope"] = number_or_null(r.repose_slope());
   s["settled"] = summary.settled;
   s["settle_time_s"] = summary.settle_time_s;

@@ -12,6 +12,7 @@ struct RunSummary {
   bool settled = false;
   double settle_time_s = 0.0;
   double removed_volume = 0.0;  // mm^3 (3D) or mm^2 (2D)
+  nlohmann::json mass_balance;  // DEM: profile volume against grains on the disk
 };
 
 // Fills out.files (profiles.csv, settled_profile.csv, measurements.csv,

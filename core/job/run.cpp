@@ -41,6 +41,31 @@ std::vector<analysis::VelocityProfile> velocity_profiles(const proto::JobSpec& s
   return out;
 }
 
+// SPEC §6-§7 mass balance: the grains on the disk (filled volume minus what left it) over
+// the volume under the profile is the pile's bulk packing fraction; were it constant, the
+// profile volume would follow the removals exactly. The mismatch is what the pile's own
+// dilation or compaction under vibration contributes to the measured fluxes.
+nlohmann::json mass_balance(const DemRecord& record) {
+  const auto& series = record.series;
+  if (series.h_mm.empty() || record.removed_volume_at_sample_mm3.size() != series.h_mm.size()) return nullptr;
+  const double profile_start = analysis::profile_volume(series.grid, series.h_mm.front());
+  const double profile_end = analysis::profile_volume(series.grid, series.h_mm.back());
+  const double grains_start = record.initial_grain_volume_mm3 - record.removed_volume_at_sample_mm3.front();
+  const double grains_end = record.initial_grain_volume_mm3 - record.removed_volume_at_sample_mm3.back();
+  if (!(profile_start > 0.0) || !(profile_end > 0.0)) return nullptr;
+  const double packing_start = grains_start / profile_start;
+  const double predicted_end = grains_end / packing_start;
+  return {{"profile_volume_start", profile_start},
+          {"profile_volume_end", profile_end},
+          {"grain_volume_start", grains_start},
+          {"grain_volume_end", grains_end},
+          {"removed_volume_during_run", grains_start - grains_end},
+          {"packing_fraction_start", packing_start},
+          {"packing_fraction_end", grains_end / profile_end},
+          {"profile_volume_end_predicted", predicted_end},
+          {"relative_mismatch", (profile_end - predicted_end) / profile_start}};
+}
+
 Output run_dem_job(const proto::JobSpec& spec, const Hooks& hooks, const RunOptions& options) {
   const auto start = Clock::now();
   DemRecord record = run_dem(spec, hooks, options);
@@ -60,7 +85,7 @@ Output run_dem_job(const proto::JobSpec& spec, const Hooks& hooks, const RunOpti
   r.set_wall_s(wall);
   r.set_grain_steps_per_s(wall > 0 ? static_cast<double>(record.grain_steps) / wall : 0.0);
   r.set_state_hash(record.state_hash);
-  RunSummary summary{record.settled, record.settle_time_s, record.removed_volume_mm3};
+  RunSummary summary{record.settled, record.settle_time_s, record.removed_volume_mm3, mass_balance(record)};
   fill_outputs(spec, record.series, record.settled_profile_mm, analysis, summary, out);
   return out;
 }
@@ -86,7 +111,7 @@ Output run_ndt_job(const proto::JobSpec& spec, const Hooks& hooks, const RunOpti
   for (const auto& frame : solution.profiles.h_mm) h = fnv1a64(frame.data(), frame.size() * sizeof(double), h);
   r.set_state_hash(hex64(h));
   const double outflow = solution.outflow_volume.empty() ? 0.0 : solution.outflow_volume.back();
-  RunSummary summary{true, 0.0, outflow};
+  RunSummary summary{true, 0.0, outflow, nullptr};
   std::vector<double> initial = solution.profiles.h_mm.empty() ? std::vector<double>{} : solution.profiles.h_mm.front();
   fill_outputs(spec, solution.profiles, initial, analysis, summary, out);
   return out;

@@ -140,3 +140,26 @@ TEST(Scene, WritesTrajectoryAndEnergyFromTimeZero) {
 
 }  // namespace
 }  // namespace pileflow::job
+
+namespace pileflow::job {
+namespace {
+
+TEST(MassBalance, ProfileVolumeAndRemovalsAreReported) {
+  proto::JobSpec spec = preset("small-2d");
+  spec.set_duration_s(0.3);
+  const Output out = run(spec, {}, {});
+  const auto& m = out.summary.at("mass_balance");
+  // Removed grains are counted with their volume (SPEC §6): the run removed some, and the
+  // balance's removals during the run cannot exceed the total.
+  ASSERT_GT(out.result.grains_removed(), 0U);
+  EXPECT_GT(m.at("removed_volume_during_run").get<double>(), 0.0);
+  EXPECT_LE(m.at("removed_volume_during_run").get<double>(), out.summary.at("removed_volume").get<double>() + 1e-9);
+  // The settled pile of disks fills less than the 2D close packing 0.91 of the volume
+  // under its surface, and more than half of it (random loose packing of disks is ~0.77;
+  // the surface bins add some empty volume).
+  EXPECT_GT(m.at("packing_fraction_start").get<double>(), 0.5);
+  EXPECT_LT(m.at("packing_fraction_start").get<double>(), 0.91);
+}
+
+}  // namespace
+}  // namespace pileflow::job
