@@ -30,6 +30,7 @@
 //   build-bench/bench_dem_vs_lammps [--scene 2d|3d|both] [--steps N2D] [--steps-3d N3D] [--warmup N]
 //       [--threads 1,2] [--lmp PATH] [--mpirun CMD] [--workdir DIR] [--repeat N]
 #include <sys/resource.h>
+#include <time.h>
 #include <unistd.h>
 
 #include <algorithm>
@@ -162,13 +163,22 @@ World world_from(const Snapshot& snap, int threads) {
 
 struct Measurement {
   double seconds = 0.0;
+  double cpu_seconds = 0.0;  // CPU time of all threads/ranks over the same loop
+  std::uint64_t rebuilds = 0;
   std::uint64_t steps = 0;
   std::size_t grains = 0;  // at the start, floor included
   std::size_t grains_end = 0;
   double kinetic = 0.0, rotational = 0.0, mean_height = 0.0;  // free grains, at the end
   std::string state_hash;
   double rate() const { return static_cast<double>(grains) * static_cast<double>(steps) / seconds; }
+  double cpu_rate() const { return static_cast<double>(grains) * static_cast<double>(steps) / cpu_seconds; }
 };
+
+double process_cpu_seconds() {
+  timespec ts{};
+  clock_gettime(CLOCK_PROCESS_CPUTIME_ID, &ts);
+  return static_cast<double>(ts.tv_sec) + 1e-9 * static_cast<double>(ts.tv_nsec);
+}
 
 Measurement run_ours(const Snapshot& snap, std::uint64_t steps, int threads) {
   World world = world_from(snap, threads);
@@ -176,9 +186,13 @@ Measurement run_ours(const Snapshot& snap, std::uint64_t steps, int threads) {
   Measurement m;
   m.grains = world.grains().size();
   m.steps = steps;
+  const std::uint64_t rebuilds_before = world.neighbour_rebuilds();
+  const double cpu_start = process_cpu_seconds();
   const auto start = Clock::now();
   for (std::uint64_t s = 0; s < steps; ++s) world.step();
   m.seconds = std::chrono::duration<double>(Clock::now() - start).count();
+  m.cpu_seconds = process_cpu_seconds() - cpu_start;
+  m.rebuilds = world.neighbour_rebuilds() - rebuilds_before;
   const auto e = world.energies();
   m.kinetic = e.kinetic;
   m.rotational = e.rotational;
@@ -324,6 +338,13 @@ std::optional<Measurement> run_lammps(const Options& opt, const std::filesystem:
   out.seconds = std::stod(m[1]);
   out.steps = std::stoull(m[3]);
   out.grains_end = std::stoull(m[4]);
+  // "NN.N% CPU use with P MPI tasks": the tasks' mean CPU share of the loop time.
+  const std::regex cpu(R"(([0-9.]+)% CPU use with (\d+) MPI tasks)");
+  std::smatch c;
+  if (std::regex_search(text, c, cpu)) out.cpu_seconds = out.seconds * std::stod(c[1]) / 100.0 * std::stod(c[2]);
+  const std::regex builds(R"(Neighbor list builds = (\d+))");
+  std::smatch b;
+  if (std::regex_search(text, b, builds)) out.rebuilds = std::stoull(b[1]);
   // The thermo lines at step 0 and at the last step: step atoms ke rot height.
   const std::regex row(R"(\n\s*(\d+)\s+(\d+)\s+([0-9.eE+-]+)\s+([0-9.eE+-]+)\s+([0-9.eE+-]+))");
   for (auto it = std::sregex_iterator(text.begin(), text.end(), row); it != std::sregex_iterator(); ++it) {
@@ -437,15 +458,24 @@ int main(int argc, char** argv) {
                   static_cast<unsigned long long>(r.steps), r.threads, r.ours.rate());
     }
   }
-  std::printf("\nEnd state (free grains; chaotic, so only the statistics should agree):\n");
-  std::printf("| scene | threads | code | seconds | grains end | kinetic | rotational | mean height |\n");
-  std::printf("|---|---:|---|---:|---:|---:|---:|---:|\n");
+  std::printf("\nThe same runs per CPU second (the machine is shared: CPU time of our threads, LAMMPS' loop\n"
+              "time times its reported CPU share and ranks):\n");
+  std::printf("| scene | threads | ours CPU s | LAMMPS CPU s | ours grain-steps/CPU-s | LAMMPS grain-steps/CPU-s | ratio |\n");
+  std::printf("|---|---:|---:|---:|---:|---:|---:|\n");
   for (const auto& r : rows) {
-    std::printf("| %s | %d | ours | %.2f | %zu | %.4g | %.4g | %.4f |\n", r.scene.c_str(), r.threads, r.ours.seconds,
-                r.ours.grains_end, r.ours.kinetic, r.ours.rotational, r.ours.mean_height);
+    if (!r.lammps) continue;
+    std::printf("| %s | %d | %.2f | %.2f | %.3e | %.3e | %.2f |\n", r.scene.c_str(), r.threads, r.ours.cpu_seconds,
+                r.lammps->cpu_seconds, r.ours.cpu_rate(), r.lammps->cpu_rate(), r.ours.cpu_rate() / r.lammps->cpu_rate());
+  }
+  std::printf("\nEnd state (free grains; chaotic, so only the statistics should agree):\n");
+  std::printf("| scene | threads | code | seconds | rebuilds | grains end | kinetic | rotational | mean height |\n");
+  std::printf("|---|---:|---|---:|---:|---:|---:|---:|---:|\n");
+  for (const auto& r : rows) {
+    std::printf("| %s | %d | ours | %.2f | %llu | %zu | %.4g | %.4g | %.4f |\n", r.scene.c_str(), r.threads,
+                r.ours.seconds, static_cast<unsigned long long>(r.ours.rebuilds), r.ours.grains_end, r.ours.kinetic, r.ours.rotational, r.ours.mean_height);
     if (r.lammps) {
-      std::printf("| %s | %d | LAMMPS | %.2f | %zu | %.4g | %.4g | %.4f |\n", r.scene.c_str(), r.threads,
-                  r.lammps->seconds, r.lammps->grains_end, r.lammps->kinetic, r.lammps->rotational,
+      std::printf("| %s | %d | LAMMPS | %.2f | %llu | %zu | %.4g | %.4g | %.4f |\n", r.scene.c_str(), r.threads,
+                  r.lammps->seconds, static_cast<unsigned long long>(r.lammps->rebuilds), r.lammps->grains_end, r.lammps->kinetic, r.lammps->rotational,
                   r.lammps->mean_height);
     }
   }

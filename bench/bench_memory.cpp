@@ -4,7 +4,9 @@
 // phi_init 0.55, gravity on, floor still) and steps it; reports the process's peak resident
 // memory (VmHWM) over the whole run and over the stepping alone (the peak is reset after
 // the fill through /proc/self/clear_refs), and what the World's own arrays hold, per grain
-// (floor grains included), contact histories and neighbour lists included.
+// (floor grains included), contact histories and neighbour lists included. The stepping
+// ends with a forced neighbour rebuild, so that the peak includes a rebuild that carries
+// contact histories over.
 //
 //   build-bench/bench_memory [--radius R] [--steps N] [--threads N]
 #include <algorithm>
@@ -85,6 +87,11 @@ int main(int argc, char** argv) {
 
   const auto t1 = Clock::now();
   for (int s = 0; s < steps; ++s) world.step();
+  // A rebuild with contact histories in place (the first one, at prepare, has none): the
+  // old list, the histories in id form and the new list are alive at once.
+  world.request_rebuild();
+  world.step();
+  ++steps;
   const double step_s = std::chrono::duration<double>(Clock::now() - t1).count();
   const long step_peak = status_kib("VmHWM");
   const long rss = status_kib("VmRSS");

@@ -35,6 +35,9 @@ void World::rebuild_neighbours() {
     history.push_back(a < b ? HistoryEntry{a, b, u} : HistoryEntry{b, a, -u});
   }
   std::sort(history.begin(), history.end(), key_less);
+  // The old list is not needed past this point: free it before the new one is built, so
+  // that the two are never held at once (the rebuild's peak memory).
+  contacts_ = ContactList{};
 
   // Removal: grains below the floor top beyond the disk edge, and requested ones.
   std::sort(pending_removal_.begin(), pending_removal_.end());
@@ -152,10 +155,17 @@ void World::rebuild_neighbours() {
     }
   }
   // Chunks are joined in grain order, so the pair order does not depend on the threads.
+  // Each chunk is released as soon as it is appended.
   ContactList next;
+  std::size_t candidate_pairs = 0;
+  for (int c = 0; c < chunks; ++c) candidate_pairs += chunk_first[c].size();
+  next.first.reserve(candidate_pairs);
+  next.second.reserve(candidate_pairs);
   for (int c = 0; c < chunks; ++c) {
     next.first.insert(next.first.end(), chunk_first[c].begin(), chunk_first[c].end());
     next.second.insert(next.second.end(), chunk_second[c].begin(), chunk_second[c].end());
+    std::vector<std::uint32_t>().swap(chunk_first[c]);
+    std::vector<std::uint32_t>().swap(chunk_second[c]);
   }
   const std::size_t pairs = next.first.size();
   next.spring.assign(pairs, Vec3{});
@@ -173,6 +183,8 @@ void World::rebuild_neighbours() {
       }
     }
   }
+
+  std::vector<HistoryEntry>().swap(history);
 
   // Per-grain pair ends in pair order.
   next.grain_offset.assign(n + 1, 0);
