@@ -12,6 +12,8 @@
 #include <gtest/gtest.h>
 #include <nlohmann/json.hpp>
 
+#include "tests/support/shell.h"
+
 #include "core/job/plan.h"
 #include "core/job/spec.h"
 
@@ -19,19 +21,8 @@ namespace {
 
 namespace fs = std::filesystem;
 
-struct Ran {
-  int status;
-  std::string out;
-};
-
-Ran shell(const std::string& command) {
-  std::string out;
-  FILE* pipe = popen((command + " 2>&1").c_str(), "r");
-  std::array<char, 4096> buf{};
-  while (std::fgets(buf.data(), buf.size(), pipe) != nullptr) out += buf.data();
-  const int status = pclose(pipe);
-  return {WEXITSTATUS(status), out};
-}
+using Ran = pileflow::testing::CommandResult;
+using pileflow::testing::shell;
 
 const std::string kBinary = std::string(PILEFLOW_BUILD_DIR) + "/pileflow";
 
