@@ -7,18 +7,13 @@
 
 #include <google/protobuf/descriptor.h>
 
+#include "core/job/spec.h"
 #include "server/request_error.h"
 
 namespace pileflow::server {
 namespace {
 
 using google::protobuf::FieldDescriptor;
-
-std::string number_text(double value) {
-  char buffer[64];
-  std::snprintf(buffer, sizeof buffer, "%.9g", value);
-  return buffer;
-}
 
 struct Accumulator {
   std::vector<double> samples;
@@ -40,8 +35,8 @@ struct Accumulator {
 std::string spec_field_text(const proto::JobSpec& spec, const std::string& name) {
   // Conditions derived from the vibration (SPEC §5), as the study tabulates them.
   const double omega = 2.0 * std::numbers::pi * spec.frequency_hz();
-  if (name == "v_vib_mm_s") return number_text(spec.amplitude_mm() * omega);
-  if (name == "gamma") return number_text(spec.amplitude_mm() * omega * omega / spec.gravity_mm_s2());
+  if (name == "v_vib_mm_s") return job::format_number(spec.amplitude_mm() * omega);
+  if (name == "gamma") return job::format_number(spec.amplitude_mm() * omega * omega / spec.gravity_mm_s2());
   const auto* descriptor = spec.GetDescriptor();
   const FieldDescriptor* field = descriptor->FindFieldByName(name);
   if (field == nullptr) {
@@ -53,15 +48,15 @@ std::string spec_field_text(const proto::JobSpec& spec, const std::string& name)
   if (field->is_repeated()) {
     std::string text;
     for (int i = 0; i < reflection->FieldSize(spec, field); ++i) {
-      text += std::string(i ? "," : "") + number_text(reflection->GetRepeatedDouble(spec, field, i));
+      text += std::string(i ? "," : "") + job::format_number(reflection->GetRepeatedDouble(spec, field, i));
     }
     return text;
   }
   switch (field->cpp_type()) {
     case FieldDescriptor::CPPTYPE_DOUBLE:
-      return number_text(reflection->GetDouble(spec, field));
+      return job::format_number(reflection->GetDouble(spec, field));
     case FieldDescriptor::CPPTYPE_FLOAT:
-      return number_text(reflection->GetFloat(spec, field));
+      return job::format_number(reflection->GetFloat(spec, field));
     case FieldDescriptor::CPPTYPE_UINT32:
       return std::to_string(reflection->GetUInt32(spec, field));
     case FieldDescriptor::CPPTYPE_UINT64:

@@ -15,12 +15,6 @@ namespace {
 
 using google::protobuf::FieldDescriptor;
 
-std::string format_number(double v) {
-  char buf[64];
-  std::snprintf(buf, sizeof buf, "%.9g", v);
-  return buf;
-}
-
 double parse_double(const std::string& key, const std::string& text) {
   double v = 0;
   const char* begin = text.data();
@@ -90,6 +84,12 @@ proto::JobSpec base_spec() {
 }
 
 }  // namespace
+
+std::string format_number(double value) {
+  char buf[64];
+  std::snprintf(buf, sizeof buf, "%.9g", value);
+  return buf;
+}
 
 SpecError::SpecError(std::string field, const std::string& value, const std::string& allowed)
     : std::invalid_argument("invalid " + field + " = " + value + ": allowed " + allowed),

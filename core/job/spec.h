@@ -42,6 +42,9 @@ std::string spec_hash(const proto::JobSpec& spec);
 // Analysis radii in mm: the spec's, or 1/4, 1/2, 3/4 of the disk radius (SPEC §7).
 std::vector<double> analysis_radii_mm(const proto::JobSpec& spec);
 
+// A number as people read it back in messages and tables: 9 significant digits.
+std::string format_number(double value);
+
 // FNV-1a 64-bit over bytes; used for spec and state hashes.
 std::uint64_t fnv1a64(const void* data, std::size_t size, std::uint64_t seed = 1469598103934665603ULL);
 std::string hex64(std::uint64_t value);
