@@ -1,5 +1,7 @@
 #include "core/dem/checkpoint.h"
 
+#include <type_traits>
+
 namespace pileflow::dem {
 namespace {
 constexpr std::uint32_t kMagic = 0x31574650;  // "PFW1"
@@ -16,18 +18,7 @@ void WorldCodec::write(const World& w, ByteWriter& out) {
   out.put(w.rebuild_requested_);
   out.put(w.removed_);
   out.put_vector(w.pending_removal_);
-  const Grains& g = w.grains_;
-  out.put_vector(g.position);
-  out.put_vector(g.velocity);
-  out.put_vector(g.spin);
-  out.put_vector(g.force);
-  out.put_vector(g.torque);
-  out.put_vector(g.diameter);
-  out.put_vector(g.inverse_mass);
-  out.put_vector(g.inverse_inertia);
-  out.put_vector(g.id);
-  out.put_vector(g.kind);
-  out.put_vector(g.floor_base_z);
+  Grains::each_array(w.grains_, [&](const auto& v) { out.put_vector(v); });
   const ContactList& c = w.contacts_;
   out.put_vector(c.first);
   out.put_vector(c.second);
@@ -51,17 +42,7 @@ World WorldCodec::read(ByteReader& in, int threads) {
   w.removed_ = in.get<RemovalTally>();
   w.pending_removal_ = in.get_vector<std::uint64_t>();
   Grains& g = w.grains_;
-  g.position = in.get_vector<Vec3>();
-  g.velocity = in.get_vector<Vec3>();
-  g.spin = in.get_vector<Vec3>();
-  g.force = in.get_vector<Vec3>();
-  g.torque = in.get_vector<Vec3>();
-  g.diameter = in.get_vector<double>();
-  g.inverse_mass = in.get_vector<double>();
-  g.inverse_inertia = in.get_vector<double>();
-  g.id = in.get_vector<std::uint64_t>();
-  g.kind = in.get_vector<GrainKind>();
-  g.floor_base_z = in.get_vector<double>();
+  Grains::each_array(g, [&](auto& v) { v = in.get_vector<typename std::decay_t<decltype(v)>::value_type>(); });
   ContactList& c = w.contacts_;
   c.first = in.get_vector<std::uint32_t>();
   c.second = in.get_vector<std::uint32_t>();
@@ -72,10 +53,9 @@ World WorldCodec::read(ByteReader& in, int threads) {
   c.grain_entries = in.get_vector<std::uint32_t>();
   w.reference_position_ = in.get_vector<Vec3>();
   const std::size_t n = g.id.size();
-  const bool consistent = g.position.size() == n && g.velocity.size() == n && g.spin.size() == n &&
-                          g.force.size() == n && g.torque.size() == n && g.diameter.size() == n &&
-                          g.inverse_mass.size() == n && g.inverse_inertia.size() == n &&
-                          g.kind.size() == n && g.floor_base_z.size() == n &&
+  bool grains_consistent = true;
+  Grains::each_array(g, [&](const auto& v) { grains_consistent = grains_consistent && v.size() == n; });
+  const bool consistent = grains_consistent &&
                           c.second.size() == c.first.size() && c.spring.size() == c.first.size() &&
                           c.force.size() == c.first.size() &&
                           c.normal_cross_tangential.size() == c.first.size() &&

@@ -35,20 +35,27 @@ struct Grains {
     floor_base_z.push_back(grain_kind == GrainKind::floor ? x.z : 0.0);
   }
 
+  // Calls visit(array) on every per-grain array, in one fixed order: the one list that
+  // reordering and the checkpoint codec share, so none of them can miss an array.
+  template <class Self, class Visit>
+  static void each_array(Self& g, Visit&& visit) {
+    visit(g.position);
+    visit(g.velocity);
+    visit(g.spin);
+    visit(g.force);
+    visit(g.torque);
+    visit(g.diameter);
+    visit(g.inverse_mass);
+    visit(g.inverse_inertia);
+    visit(g.id);
+    visit(g.kind);
+    visit(g.floor_base_z);
+  }
+
   // Reorders every array: new index k holds old index order[k]. order may be shorter than
   // size() (the grains it omits are removed).
   void reorder(const std::vector<std::uint32_t>& order) {
-    permute(position, order);
-    permute(velocity, order);
-    permute(spin, order);
-    permute(force, order);
-    permute(torque, order);
-    permute(diameter, order);
-    permute(inverse_mass, order);
-    permute(inverse_inertia, order);
-    permute(id, order);
-    permute(kind, order);
-    permute(floor_base_z, order);
+    each_array(*this, [&](auto& v) { permute(v, order); });
   }
 
  private:
