@@ -9,8 +9,11 @@ if(NOT CMAKE_BUILD_TYPE)
   set(CMAKE_BUILD_TYPE Release CACHE STRING "Build type" FORCE)
 endif()
 # -O3 without -ffast-math: the hot loops must be correct under strict IEEE semantics.
-set(CMAKE_CXX_FLAGS_RELEASE "-O3 -DNDEBUG")
-set(CMAKE_CXX_FLAGS_RELWITHDEBINFO "-O3 -g")
+# -fno-math-errno only drops the errno bookkeeping of sqrt (no result changes);
+# -ffp-contract=off keeps a*b+c as two roundings everywhere, so that a vectorised loop and
+# its scalar remainder give the same bits (results are independent of the thread count).
+set(CMAKE_CXX_FLAGS_RELEASE "-O3 -DNDEBUG -fno-math-errno -ffp-contract=off")
+set(CMAKE_CXX_FLAGS_RELWITHDEBINFO "-O3 -g -fno-math-errno -ffp-contract=off")
 # Binaries land in build/ itself (ARCHITECTURE.md: build/pileflowd, build/pileflow).
 set(CMAKE_RUNTIME_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR})
 

@@ -10,12 +10,20 @@
 // then vibrating at the reference condition A = 0.04 mm, f = 200 Hz (A = 0.08 d,
 // f = 200 sqrt(d/g) with d = 0.5 mm, g = 9800 mm/s^2) from phase 0, full amplitude.
 // Contact law of SPEC §3 with k_n = 1e4, k_t/k_n = 2/7, mu = 0.8, e = 0.8 (eta_n from
-// derive_contact_law), dt = t_col/20, skin 0.3 d + 2 A in both codes.
+// derive_contact_law), dt = t_col/20. Ours at its default skin (0.3 d between free grains,
+// 0.3 d + 2 A for pairs with a floor grain); LAMMPS at each skin of --lammps-skins.
 //
-// LAMMPS side: pair_style granular, "hooke k_n eta_n damping velocity" (F_n = k_n delta -
-// eta_n v_n, eta_n the same constant for every pair, not scaled by the effective mass),
-// "tangential linear_history k_t 0 mu" (no tangential damping), no rolling or twisting
-// resistance; fix nve/sphere on the free grains (with "disc" in 2D, I = m r^2 / 2 as ours);
+// LAMMPS side, two pair styles (--lammps-styles):
+//   hooke/history  pair_style gran/hooke/history k_n k_t gamma_n 0 mu 0: LAMMPS's fastest
+//                  granular path. Its normal damping is mass-scaled (m_eff gamma_n v_n);
+//                  gamma_n = eta_n / (m/2) makes it ours for a pair of largest grains
+//                  (the per-pair cost is the same either way).
+//   granular       pair_style granular, "hooke k_n eta_n damping velocity" (F_n = k_n delta
+//                  - eta_n v_n, eta_n the same constant for every pair, exactly ours),
+//                  "tangential linear_history k_t 0 mu": the general path.
+// Both: no tangential damping, no rolling or twisting resistance; neighbor SKIN bin,
+// neigh_modify delay 0 every 1 check yes, floor-floor pairs excluded; fix nve/sphere on
+// the free grains (with "disc" in 2D, I = m r^2 / 2 as ours);
 // floor grains moved by fix move wiggle and excluded from integration; fix gravity -z
 // (-y in 2D: LAMMPS 2D is the x-y plane, our x-z plane maps to it). Per-atom density is
 // chosen so that LAMMPS' mass density * 4/3 pi r^3 equals our mass (d^2 in 2D, d^3 in 3D).
@@ -74,6 +82,9 @@ struct Options {
   std::string mpirun;  // default: "mpirun -np N" (with --allow-run-as-root as root)
   std::string workdir;
   int repeat = 1;
+  std::vector<double> lammps_skins = {0.1, 0.2, 0.3, 0.46};
+  double skin = pileflow::dem::WorldConfig::kDefaultSkin;  // ours, between free grains
+  std::vector<std::string> lammps_styles = {"hooke/history", "granular"};
 };
 
 struct SceneDef {
@@ -97,8 +108,7 @@ WorldConfig scene_config(int dimension, double radius) {
   config.dt = contact.collision_time / 20.0;
   config.gravity = 1.0;
   config.removal_radius = radius;
-  config.skin = 0.3 + 2.0 * amplitude_core();
-  return config;  // floor still
+  return config;  // floor still, default skin
 }
 
 // The handed-over state: grains in the order both codes receive them.
@@ -275,7 +285,8 @@ void write_lammps_data(const Snapshot& snap, const std::filesystem::path& file) 
   }
 }
 
-void write_lammps_input(const Snapshot& snap, std::uint64_t steps, const std::filesystem::path& file) {
+void write_lammps_input(const Snapshot& snap, std::uint64_t steps, const std::string& style, double skin,
+                        const std::filesystem::path& file) {
   const int dim = snap.dimension;
   const auto& c = snap.config;
   const double period = 2.0 * kPi / c.floor.angular_frequency;
@@ -285,12 +296,19 @@ void write_lammps_input(const Snapshot& snap, std::uint64_t steps, const std::fi
   in << (dim == 2 ? "boundary m fm p\n" : "boundary m m fm\n");
   in << "comm_modify vel yes\n";
   in << "read_data scene.data\n";
-  in << "neighbor " << num(c.skin) << " bin\n";
+  in << "neighbor " << num(skin) << " bin\n";
   in << "neigh_modify delay 0 every 1 check yes exclude type 2 2\n";
-  in << "pair_style granular\n";
-  in << "pair_coeff * * hooke " << num(c.law.normal_stiffness) << ' ' << num(c.law.normal_damping)
-     << " damping velocity tangential linear_history " << num(c.law.tangential_stiffness) << " 0.0 "
-     << num(c.law.friction) << "\n";
+  if (style == "hooke/history") {
+    // gamma_n: m_eff gamma_n = eta_n for two largest grains (m_eff = m/2 = 0.5).
+    in << "pair_style gran/hooke/history " << num(c.law.normal_stiffness) << ' ' << num(c.law.tangential_stiffness)
+       << ' ' << num(c.law.normal_damping / 0.5) << " 0.0 " << num(c.law.friction) << " 0\n";
+    in << "pair_coeff * *\n";
+  } else {
+    in << "pair_style granular\n";
+    in << "pair_coeff * * hooke " << num(c.law.normal_stiffness) << ' ' << num(c.law.normal_damping)
+       << " damping velocity tangential linear_history " << num(c.law.tangential_stiffness) << " 0.0 "
+       << num(c.law.friction) << "\n";
+  }
   in << "group free type 1\ngroup floor type 2\n";
   in << "fix integrate free nve/sphere" << (dim == 2 ? " disc" : "") << "\n";
   in << "fix weight free gravity " << num(c.gravity) << (dim == 2 ? " vector 0 -1 0" : " vector 0 0 -1") << "\n";
@@ -313,9 +331,9 @@ std::string read_file(const std::filesystem::path& file) {
   return s.str();
 }
 
-std::optional<Measurement> run_lammps(const Options& opt, const std::filesystem::path& dir, int ranks,
-                                      std::uint64_t steps, int dimension) {
-  const std::string log = "log." + std::to_string(ranks);
+std::optional<Measurement> run_lammps(const Options& opt, const std::filesystem::path& dir, const std::string& input,
+                                      int ranks, std::uint64_t steps, int dimension) {
+  const std::string log = "log." + input + "." + std::to_string(ranks);
   std::string launcher;
   if (ranks > 1) {
     launcher = opt.mpirun.empty()
@@ -324,8 +342,8 @@ std::optional<Measurement> run_lammps(const Options& opt, const std::filesystem:
                    : opt.mpirun + " ";
   }
   const std::string cmd = "cd '" + dir.string() + "' && OMP_NUM_THREADS=1 " + launcher + opt.lmp +
-                          " -in in.scene -log " + log + " -screen none > lmp." + std::to_string(ranks) +
-                          ".out 2>&1";
+                          " -in " + input + " -log " + log + " -screen none > lmp." + input + "." +
+                          std::to_string(ranks) + ".out 2>&1";
   const int rc = std::system(cmd.c_str());
   const std::string text = read_file(dir / log);
   std::smatch m;
@@ -361,11 +379,16 @@ std::optional<Measurement> run_lammps(const Options& opt, const std::filesystem:
   return out;
 }
 
-std::vector<int> parse_list(const std::string& s) {
-  std::vector<int> out;
+std::vector<std::string> split(const std::string& s) {
+  std::vector<std::string> out;
   std::stringstream in(s);
   std::string item;
-  while (std::getline(in, item, ',')) out.push_back(std::stoi(item));
+  while (std::getline(in, item, ',')) out.push_back(item);
+  return out;
+}
+std::vector<int> parse_list(const std::string& s) {
+  std::vector<int> out;
+  for (const auto& item : split(s)) out.push_back(std::stoi(item));
   return out;
 }
 
@@ -396,10 +419,16 @@ int main(int argc, char** argv) {
     else if (key == "--mpirun") opt.mpirun = value();
     else if (key == "--workdir") opt.workdir = value();
     else if (key == "--repeat") opt.repeat = std::stoi(value());
+    else if (key == "--skin") opt.skin = std::stod(value());
+    else if (key == "--lammps-skins") {
+      opt.lammps_skins.clear();
+      for (const auto& item : split(value())) opt.lammps_skins.push_back(std::stod(item));
+    } else if (key == "--lammps-styles") opt.lammps_styles = split(value());
     else {
       std::fprintf(stderr,
                    "usage: bench_dem_vs_lammps [--scene 2d|3d|both] [--steps N] [--steps-3d N] [--warmup N] [--threads 1,2]\n"
-                   "       [--lmp PATH] [--mpirun CMD] [--workdir DIR] [--repeat N]\n");
+                   "       [--lmp PATH] [--mpirun CMD] [--workdir DIR] [--repeat N]\n"
+                   "       [--skin OURS] [--lammps-skins 0.1,0.2,0.3,0.46] [--lammps-styles hooke/history,granular]\n");
       return 2;
     }
   }
@@ -412,22 +441,44 @@ int main(int argc, char** argv) {
   fs::create_directories(root);
   std::printf("# work dir %s; load average %s\n", root.c_str(), load().c_str());
 
+  struct LammpsRun {
+    std::string style;
+    double skin;
+    std::optional<Measurement> m;
+  };
   struct Row {
     std::string scene;
     std::size_t grains;
     std::uint64_t steps;
     int threads;
     Measurement ours;
-    std::optional<Measurement> lammps;
+    std::vector<LammpsRun> lammps;
+    // The fastest run of one style (by wall time), or null.
+    const LammpsRun* fastest(const std::string& style) const {
+      const LammpsRun* best = nullptr;
+      for (const auto& run : lammps) {
+        if (run.style != style || !run.m) continue;
+        if (!best || run.m->seconds < best->m->seconds) best = &run;
+      }
+      return best;
+    }
+  };
+  auto input_name = [](const std::string& style, double skin) {
+    std::string name = "in." + style + "." + num(skin);
+    std::replace(name.begin(), name.end(), '/', '-');
+    return name;
   };
   std::vector<Row> rows;
   for (const auto& scene : scenes) {
     const std::uint64_t steps = scene.dimension == 2 ? opt.steps : opt.steps_3d;
-    const Snapshot snap = make_snapshot(scene, opt.warmup);
+    Snapshot snap = make_snapshot(scene, opt.warmup);
+    snap.config.skin = opt.skin;
     const fs::path dir = root / scene.name;
     fs::create_directories(dir);
     write_lammps_data(snap, dir / "scene.data");
-    write_lammps_input(snap, steps, dir / "in.scene");
+    for (const auto& style : opt.lammps_styles) {
+      for (double skin : opt.lammps_skins) write_lammps_input(snap, steps, style, skin, dir / input_name(style, skin));
+    }
     std::string hash_first;
     for (int rep = 0; rep < opt.repeat; ++rep) {
       for (int threads : opt.threads) {
@@ -435,48 +486,79 @@ int main(int argc, char** argv) {
         std::fflush(stdout);
         Row row{scene.name, snap.position.size(), steps, threads, run_ours(snap, steps, threads), {}};
         if (hash_first.empty()) hash_first = row.ours.state_hash;
-        std::printf("#   ours %.2f s, state hash %s (%s the first run's)\n", row.ours.seconds,
-                    row.ours.state_hash.c_str(), row.ours.state_hash == hash_first ? "same as" : "DIFFERENT from");
-        std::printf("# %s: %d rank(s), LAMMPS ... (load %s)\n", scene.name.c_str(), threads, load().c_str());
-        std::fflush(stdout);
-        row.lammps = run_lammps(opt, dir, threads, steps, scene.dimension);
-        if (row.lammps) std::printf("#   LAMMPS %.2f s\n", row.lammps->seconds);
+        std::printf("#   ours %.2f s (%.2f CPU s, %.3e grain-steps per CPU s), %llu rebuilds, state hash %s (%s the first run's)\n",
+                    row.ours.seconds, row.ours.cpu_seconds, row.ours.cpu_rate(),
+                    static_cast<unsigned long long>(row.ours.rebuilds), row.ours.state_hash.c_str(),
+                    row.ours.state_hash == hash_first ? "same as" : "DIFFERENT from");
+        for (const auto& style : opt.lammps_styles) {
+          for (double skin : opt.lammps_skins) {
+            std::printf("# %s: %d rank(s), LAMMPS %s skin %g ... (load %s)\n", scene.name.c_str(), threads,
+                        style.c_str(), skin, load().c_str());
+            std::fflush(stdout);
+            LammpsRun run{style, skin, run_lammps(opt, dir, input_name(style, skin), threads, steps, scene.dimension)};
+            if (run.m) std::printf("#   LAMMPS %.2f s, %llu rebuilds\n", run.m->seconds,
+                                   static_cast<unsigned long long>(run.m->rebuilds));
+            row.lammps.push_back(run);
+          }
+        }
         rows.push_back(row);
       }
     }
   }
 
-  std::printf("\n| scene | grains | steps | threads | ours grain-steps/s | LAMMPS grain-steps/s | ours/LAMMPS |\n");
-  std::printf("|---|---:|---:|---:|---:|---:|---:|\n");
+  std::printf("\nEvery LAMMPS run (grain-steps/s by wall time; ratio = ours / that run):\n");
+  std::printf("| scene | threads | style | skin | rebuilds | grain-steps/s | ours/LAMMPS |\n");
+  std::printf("|---|---:|---|---:|---:|---:|---:|\n");
   for (const auto& r : rows) {
-    if (r.lammps) {
-      std::printf("| %s | %zu | %llu | %d | %.3e | %.3e | %.2f |\n", r.scene.c_str(), r.grains,
-                  static_cast<unsigned long long>(r.steps), r.threads, r.ours.rate(), r.lammps->rate(),
-                  r.ours.rate() / r.lammps->rate());
-    } else {
-      std::printf("| %s | %zu | %llu | %d | %.3e | failed | - |\n", r.scene.c_str(), r.grains,
-                  static_cast<unsigned long long>(r.steps), r.threads, r.ours.rate());
+    std::printf("| %s | %d | ours | %.2f/%.2f | %llu | %.3e | 1 |\n", r.scene.c_str(), r.threads, opt.skin,
+                opt.skin + 2.0 * amplitude_core(), static_cast<unsigned long long>(r.ours.rebuilds),
+                r.ours.rate());
+    for (const auto& run : r.lammps) {
+      if (run.m) {
+        std::printf("| %s | %d | %s | %g | %llu | %.3e | %.2f |\n", r.scene.c_str(), r.threads, run.style.c_str(),
+                    run.skin, static_cast<unsigned long long>(run.m->rebuilds), run.m->rate(),
+                    r.ours.rate() / run.m->rate());
+      } else {
+        std::printf("| %s | %d | %s | %g | - | failed | - |\n", r.scene.c_str(), r.threads, run.style.c_str(), run.skin);
+      }
     }
   }
-  std::printf("\nThe same runs per CPU second (the machine is shared: CPU time of our threads, LAMMPS' loop\n"
-              "time times its reported CPU share and ranks):\n");
-  std::printf("| scene | threads | ours CPU s | LAMMPS CPU s | ours grain-steps/CPU-s | LAMMPS grain-steps/CPU-s | ratio |\n");
-  std::printf("|---|---:|---:|---:|---:|---:|---:|\n");
+  std::printf("\nAgainst each style's fastest skin (wall time, and per CPU second):\n");
+  std::printf("| scene | grains | steps | threads | ours grain-steps/s | style | best skin | LAMMPS grain-steps/s | ours/LAMMPS | ours/LAMMPS per CPU-s |\n");
+  std::printf("|---|---:|---:|---:|---:|---|---:|---:|---:|---:|\n");
   for (const auto& r : rows) {
-    if (!r.lammps) continue;
-    std::printf("| %s | %d | %.2f | %.2f | %.3e | %.3e | %.2f |\n", r.scene.c_str(), r.threads, r.ours.cpu_seconds,
-                r.lammps->cpu_seconds, r.ours.cpu_rate(), r.lammps->cpu_rate(), r.ours.cpu_rate() / r.lammps->cpu_rate());
+    for (const auto& style : opt.lammps_styles) {
+      const LammpsRun* best = r.fastest(style);
+      if (!best) continue;
+      const double cpu_ratio = best->m->cpu_seconds > 0.0 ? r.ours.cpu_rate() / best->m->cpu_rate() : 0.0;
+      std::printf("| %s | %zu | %llu | %d | %.3e | %s | %g | %.3e | %.2f | %.2f |\n", r.scene.c_str(), r.grains,
+                  static_cast<unsigned long long>(r.steps), r.threads, r.ours.rate(), style.c_str(), best->skin,
+                  best->m->rate(), r.ours.rate() / best->m->rate(), cpu_ratio);
+    }
   }
-  std::printf("\nEnd state (free grains; chaotic, so only the statistics should agree):\n");
+  std::printf("\nOurs: speed-up of each thread count over one thread (wall time):\n");
+  for (const auto& r : rows) {
+    for (const auto& base : rows) {
+      if (base.scene == r.scene && base.threads == 1 && r.threads != 1) {
+        std::printf("# %s: %d threads %.2fx one thread\n", r.scene.c_str(), r.threads, r.ours.rate() / base.ours.rate());
+        break;
+      }
+    }
+  }
+  std::printf("\nEnd state (free grains; chaotic, so only the statistics should agree; LAMMPS at each style's fastest skin):\n");
   std::printf("| scene | threads | code | seconds | rebuilds | grains end | kinetic | rotational | mean height |\n");
   std::printf("|---|---:|---|---:|---:|---:|---:|---:|---:|\n");
   for (const auto& r : rows) {
     std::printf("| %s | %d | ours | %.2f | %llu | %zu | %.4g | %.4g | %.4f |\n", r.scene.c_str(), r.threads,
-                r.ours.seconds, static_cast<unsigned long long>(r.ours.rebuilds), r.ours.grains_end, r.ours.kinetic, r.ours.rotational, r.ours.mean_height);
-    if (r.lammps) {
-      std::printf("| %s | %d | LAMMPS | %.2f | %llu | %zu | %.4g | %.4g | %.4f |\n", r.scene.c_str(), r.threads,
-                  r.lammps->seconds, static_cast<unsigned long long>(r.lammps->rebuilds), r.lammps->grains_end, r.lammps->kinetic, r.lammps->rotational,
-                  r.lammps->mean_height);
+                r.ours.seconds, static_cast<unsigned long long>(r.ours.rebuilds), r.ours.grains_end, r.ours.kinetic,
+                r.ours.rotational, r.ours.mean_height);
+    for (const auto& style : opt.lammps_styles) {
+      const LammpsRun* best = r.fastest(style);
+      if (!best) continue;
+      const Measurement& m = *best->m;
+      std::printf("| %s | %d | LAMMPS %s | %.2f | %llu | %zu | %.4g | %.4g | %.4f |\n", r.scene.c_str(), r.threads,
+                  style.c_str(), m.seconds, static_cast<unsigned long long>(m.rebuilds), m.grains_end, m.kinetic,
+                  m.rotational, m.mean_height);
     }
   }
   rusage usage{};

@@ -4,7 +4,10 @@
 
 namespace pileflow::dem {
 namespace {
-constexpr std::uint32_t kMagic = 0x31574650;  // "PFW1"
+// "PFW2": the contact list grouped by first grain (pair_begin, block_begin). Format 1
+// ("PFW1") kept per-pair forces and per-grain pair ends; it is refused by name.
+constexpr std::uint32_t kMagic = 0x32574650;
+constexpr std::uint32_t kMagicFormat1 = 0x31574650;
 }
 
 void WorldCodec::write(const World& w, ByteWriter& out) {
@@ -23,15 +26,17 @@ void WorldCodec::write(const World& w, ByteWriter& out) {
   out.put_vector(c.first);
   out.put_vector(c.second);
   out.put_vector(c.spring);
-  out.put_vector(c.force);
-  out.put_vector(c.normal_cross_tangential);
-  out.put_vector(c.grain_offset);
-  out.put_vector(c.grain_entries);
+  out.put_vector(c.pair_begin);
+  out.put_vector(c.block_begin);
   out.put_vector(w.reference_position_);
 }
 
 World WorldCodec::read(ByteReader& in, int threads) {
-  if (in.get<std::uint32_t>() != kMagic) throw std::runtime_error("not a pileflow world checkpoint");
+  const auto magic = in.get<std::uint32_t>();
+  if (magic == kMagicFormat1) {
+    throw std::runtime_error("checkpoint is in world format 1, written by an older pileflow; this build reads format 2 only");
+  }
+  if (magic != kMagic) throw std::runtime_error("not a pileflow world checkpoint");
   World w(in.get<WorldConfig>(), threads);
   w.next_id_ = in.get<std::uint64_t>();
   w.steps_ = in.get<std::uint64_t>();
@@ -47,25 +52,45 @@ World WorldCodec::read(ByteReader& in, int threads) {
   c.first = in.get_vector<std::uint32_t>();
   c.second = in.get_vector<std::uint32_t>();
   c.spring = in.get_vector<Vec3>();
-  c.force = in.get_vector<Vec3>();
-  c.normal_cross_tangential = in.get_vector<Vec3>();
-  c.grain_offset = in.get_vector<std::uint32_t>();
-  c.grain_entries = in.get_vector<std::uint32_t>();
+  c.pair_begin = in.get_vector<std::uint32_t>();
+  c.block_begin = in.get_vector<std::uint32_t>();
   w.reference_position_ = in.get_vector<Vec3>();
   const std::size_t n = g.id.size();
   bool grains_consistent = true;
   Grains::each_array(g, [&](const auto& v) { grains_consistent = grains_consistent && v.size() == n; });
   const bool consistent = grains_consistent &&
                           c.second.size() == c.first.size() && c.spring.size() == c.first.size() &&
-                          c.force.size() == c.first.size() &&
-                          c.normal_cross_tangential.size() == c.first.size() &&
-                          (c.grain_offset.empty() || c.grain_offset.size() == n + 1) &&
-                          c.grain_entries.size() == 2 * c.first.size() &&
+                          (c.pair_begin.empty() ? c.first.empty() : c.pair_begin.size() == n + 1) &&
                           (w.reference_position_.empty() || w.reference_position_.size() == n);
   if (!consistent) throw std::runtime_error("checkpoint is inconsistent (array sizes differ)");
   for (std::size_t p = 0; p < c.first.size(); ++p) {
-    if (c.first[p] >= n || c.second[p] >= n) throw std::runtime_error("checkpoint has a contact with an invalid grain");
+    if (c.first[p] >= n || c.second[p] >= n || c.first[p] >= c.second[p]) {
+      throw std::runtime_error("checkpoint has a contact with an invalid grain");
+    }
   }
+  // The force loop trusts these ranges: every grain's pairs are its own, and blocks cover
+  // the grains in order with each pair's second grain in its block or the next.
+  bool ranges_consistent = c.pair_begin.empty() || (c.pair_begin.front() == 0 && c.pair_begin.back() == c.first.size());
+  for (std::size_t i = 0; ranges_consistent && i + 1 < c.pair_begin.size(); ++i) {
+    ranges_consistent = c.pair_begin[i] <= c.pair_begin[i + 1];
+    for (std::uint32_t p = c.pair_begin[i]; ranges_consistent && p < c.pair_begin[i + 1]; ++p) {
+      ranges_consistent = c.first[p] == i;
+    }
+  }
+  if (!c.block_begin.empty()) {
+    ranges_consistent = ranges_consistent && c.block_begin.front() == 0 && c.block_begin.back() == n;
+    std::size_t block = 0;
+    for (std::size_t b = 0; ranges_consistent && b + 1 < c.block_begin.size(); ++b) {
+      ranges_consistent = c.block_begin[b] <= c.block_begin[b + 1];
+    }
+    for (std::size_t p = 0; ranges_consistent && p < c.first.size(); ++p) {
+      while (block + 1 < c.block_begin.size() && c.block_begin[block + 1] <= c.first[p]) ++block;
+      ranges_consistent = block + 2 < c.block_begin.size() ? c.second[p] < c.block_begin[block + 2] : true;
+    }
+  } else {
+    ranges_consistent = ranges_consistent && c.first.empty();
+  }
+  if (!ranges_consistent) throw std::runtime_error("checkpoint is inconsistent (contact ranges)");
   return w;
 }
 

@@ -58,7 +58,8 @@ void World::rebuild_neighbours() {
   }
   pending_removal_.clear();
 
-  // Cell grid over the bounding box of the kept grains.
+  // Cell grid over the bounding box of the kept grains. Cells are ordered with x the
+  // slowest axis, so that each slab of cells along x is a contiguous range of grains.
   double max_d = 0.0;
   Vec3 lo{1e300, 1e300, 1e300}, hi{-1e300, -1e300, -1e300};
   std::size_t kept = 0;
@@ -71,7 +72,11 @@ void World::rebuild_neighbours() {
     max_d = std::max(max_d, grains_.diameter[i]);
   }
   const bool planar = config_.dimension == 2;
-  double cell = max_d + config_.skin;
+  // Free-free pairs are listed within skin of contact; pairs with a floor grain within
+  // skin + the floor's excursion (the floor moves without triggering rebuilds).
+  const double skin = config_.skin;
+  const double floor_skin = config_.skin + config_.floor.max_excursion();
+  double cell = max_d + floor_skin;
   auto cells_along = [&](double extent) {
     return static_cast<std::int64_t>(std::floor(extent / cell)) + 1;
   };
@@ -91,11 +96,11 @@ void World::rebuild_neighbours() {
     auto c = static_cast<std::int64_t>(std::floor((v - origin) * inv_cell));
     return std::clamp<std::int64_t>(c, 0, count - 1);
   };
+  auto cell_index = [&](std::int64_t cx, std::int64_t cy, std::int64_t cz) {
+    return static_cast<std::size_t>((cx * ny + cy) * nz + cz);
+  };
   auto cell_of = [&](const Vec3& x) {
-    const std::int64_t cx = cell_coord(x.x, lo.x, nx);
-    const std::int64_t cy = planar ? 0 : cell_coord(x.y, lo.y, ny);
-    const std::int64_t cz = cell_coord(x.z, lo.z, nz);
-    return static_cast<std::size_t>((cz * ny + cy) * nx + cx);
+    return cell_index(cell_coord(x.x, lo.x, nx), planar ? 0 : cell_coord(x.y, lo.y, ny), cell_coord(x.z, lo.z, nz));
   };
 
   // Counting sort of the kept grains by cell: the new grain order.
@@ -115,14 +120,17 @@ void World::rebuild_neighbours() {
       if (keep[i]) order[fill[grain_cell[i]]++] = static_cast<std::uint32_t>(i);
     }
   }
+  std::vector<std::uint32_t>().swap(grain_cell);
   grains_.reorder(order);
+  std::vector<std::uint32_t>().swap(order);
   const std::size_t n = grains_.size();
 
-  // Candidate pairs within contact distance plus skin, j > i, floor-floor excluded.
+  // Candidate pairs, j > i, floor-floor excluded. The neighbours of grain i lie in the
+  // 3 x 3 (x 3) cells around its own; j > i leaves only cells at or after i's, and
+  // the cells (kx, ky, cz - 1 .. cz + 1) are contiguous, so each is one range of j.
   const Vec3* x = grains_.position.data();
   const double* d = grains_.diameter.data();
   const GrainKind* kind = grains_.kind.data();
-  const double skin = config_.skin;
   const int chunks = threads_;
   std::vector<std::vector<std::uint32_t>> chunk_first(chunks), chunk_second(chunks);
 #pragma omp parallel for schedule(static, 1) num_threads(threads_) if (parallel(n))
@@ -135,19 +143,21 @@ void World::rebuild_neighbours() {
       const std::int64_t cx = cell_coord(x[i].x, lo.x, nx);
       const std::int64_t cy = planar ? 0 : cell_coord(x[i].y, lo.y, ny);
       const std::int64_t cz = cell_coord(x[i].z, lo.z, nz);
-      for (std::int64_t kz = std::max<std::int64_t>(cz - 1, 0); kz <= std::min(cz + 1, nz - 1); ++kz) {
+      const std::int64_t z_lo = std::max<std::int64_t>(cz - 1, 0), z_hi = std::min(cz + 1, nz - 1);
+      const bool floor_i = kind[i] == GrainKind::floor;
+      for (std::int64_t kx = std::max<std::int64_t>(cx - 1, 0); kx <= std::min(cx + 1, nx - 1); ++kx) {
         for (std::int64_t ky = std::max<std::int64_t>(cy - 1, 0); ky <= std::min(cy + 1, ny - 1); ++ky) {
-          for (std::int64_t kx = std::max<std::int64_t>(cx - 1, 0); kx <= std::min(cx + 1, nx - 1); ++kx) {
-            const std::size_t cell_index = static_cast<std::size_t>((kz * ny + ky) * nx + kx);
-            for (std::uint32_t j = std::max<std::uint32_t>(cell_start[cell_index], static_cast<std::uint32_t>(i + 1));
-                 j < cell_start[cell_index + 1]; ++j) {
-              if (kind[i] == GrainKind::floor && kind[j] == GrainKind::floor) continue;
-              const Vec3 r = x[i] - x[j];
-              const double reach = 0.5 * (d[i] + d[j]) + skin;
-              if (dot(r, r) < reach * reach) {
-                out_first.push_back(static_cast<std::uint32_t>(i));
-                out_second.push_back(j);
-              }
+          const std::uint32_t from = std::max<std::uint32_t>(cell_start[cell_index(kx, ky, z_lo)],
+                                                             static_cast<std::uint32_t>(i + 1));
+          const std::uint32_t to = cell_start[cell_index(kx, ky, z_hi) + 1];
+          for (std::uint32_t j = from; j < to; ++j) {
+            const bool floor_j = kind[j] == GrainKind::floor;
+            if (floor_i && floor_j) continue;
+            const Vec3 r = x[i] - x[j];
+            const double reach = 0.5 * (d[i] + d[j]) + (floor_i || floor_j ? floor_skin : skin);
+            if (dot(r, r) < reach * reach) {
+              out_first.push_back(static_cast<std::uint32_t>(i));
+              out_second.push_back(j);
             }
           }
         }
@@ -169,38 +179,33 @@ void World::rebuild_neighbours() {
   }
   const std::size_t pairs = next.first.size();
   next.spring.assign(pairs, Vec3{});
-  next.force.assign(pairs, Vec3{});
-  next.normal_cross_tangential.assign(pairs, Vec3{});
 
-  // History transfer by id.
+  // History transfer by id: the entries are sorted by (low, high), so the ones whose low
+  // id is a are the range [history_begin[a], history_begin[a + 1]), a few at most.
   if (!history.empty()) {
+    std::vector<std::uint32_t> history_begin(next_id_ + 1, 0);
+    for (const auto& h : history) ++history_begin[h.low + 1];
+    for (std::size_t k = 0; k < next_id_; ++k) history_begin[k + 1] += history_begin[k];
     for (std::size_t p = 0; p < pairs; ++p) {
       const std::uint64_t a = grains_.id[next.first[p]], b = grains_.id[next.second[p]];
-      const HistoryEntry key{std::min(a, b), std::max(a, b), {}};
-      auto it = std::lower_bound(history.begin(), history.end(), key, key_less);
-      if (it != history.end() && it->low == key.low && it->high == key.high) {
-        next.spring[p] = a < b ? it->spring : -it->spring;
+      const std::uint64_t low = std::min(a, b), high = std::max(a, b);
+      for (std::uint32_t k = history_begin[low]; k < history_begin[low + 1]; ++k) {
+        if (history[k].high == high) {
+          next.spring[p] = a < b ? history[k].spring : -history[k].spring;
+          break;
+        }
       }
     }
   }
-
   std::vector<HistoryEntry>().swap(history);
 
-  // Per-grain pair ends in pair order.
-  next.grain_offset.assign(n + 1, 0);
-  for (std::size_t p = 0; p < pairs; ++p) {
-    ++next.grain_offset[next.first[p] + 1];
-    ++next.grain_offset[next.second[p] + 1];
-  }
-  for (std::size_t i = 0; i < n; ++i) next.grain_offset[i + 1] += next.grain_offset[i];
-  next.grain_entries.resize(2 * pairs);
-  {
-    std::vector<std::uint32_t> fill(next.grain_offset.begin(), next.grain_offset.end() - 1);
-    for (std::size_t p = 0; p < pairs; ++p) {
-      next.grain_entries[fill[next.first[p]]++] = static_cast<std::uint32_t>(2 * p);
-      next.grain_entries[fill[next.second[p]]++] = static_cast<std::uint32_t>(2 * p + 1);
-    }
-  }
+  // Each grain's pairs, and the blocks (one slab of cells along x each).
+  next.pair_begin.assign(n + 1, 0);
+  for (std::size_t p = 0; p < pairs; ++p) ++next.pair_begin[next.first[p] + 1];
+  for (std::size_t i = 0; i < n; ++i) next.pair_begin[i + 1] += next.pair_begin[i];
+  next.block_begin.resize(static_cast<std::size_t>(nx) + 1);
+  for (std::int64_t kx = 0; kx < nx; ++kx) next.block_begin[static_cast<std::size_t>(kx)] = cell_start[cell_index(kx, 0, 0)];
+  next.block_begin.back() = static_cast<std::uint32_t>(n);
   contacts_ = std::move(next);
   reference_position_ = grains_.position;
 }

@@ -83,8 +83,6 @@ ParsedScene parse_scene(const json& scene, int threads) {
     refuse("grains", scene.contains("grains") ? scene.at("grains").dump().substr(0, 60) : "missing",
            "a non-empty array of grains");
   }
-  // Skin: enough for the floor's excursion plus ordinary motion between rebuilds.
-  config.skin = 0.3 + config.floor.max_excursion();
   out.world = std::make_unique<World>(config, threads);
   const json& grains = scene.at("grains");
   for (std::size_t k = 0; k < grains.size(); ++k) {

@@ -5,6 +5,7 @@
 #include <numbers>
 
 #include "core/dem/blowup.h"
+#include "core/dem/contact_batch.h"
 #include "core/job/spec.h"
 
 namespace pileflow::dem {
@@ -58,14 +59,19 @@ void World::set_time(double t) {
 }
 
 void World::prepare() {
-  move_floor(time());
+  place_floor(time());
   rebuild_neighbours();
   // The first evaluation gives the forces at the current time; springs do not advance.
-  compute_forces(0.0);
+  const double* inv_m = grains_.inverse_mass.data();
+  for (std::size_t i = 0; i < grains_.size(); ++i) {
+    grains_.force[i] = weight(inv_m[i]);
+    grains_.torque[i] = {};
+  }
+  compute_forces(0.0, std::nullopt);
   prepared_ = true;
 }
 
-void World::move_floor(double t) {
+void World::place_floor(double t) {
   const double z_b = config_.floor.height(t);
   const double v_b = config_.floor.velocity(t);
   const std::size_t n = grains_.size();
@@ -76,36 +82,38 @@ void World::move_floor(double t) {
   }
 }
 
-void World::kick(double half_dt) {
-  const std::size_t n = grains_.size();
-  Vec3* v = grains_.velocity.data();
-  Vec3* w = grains_.spin.data();
-  const Vec3* f = grains_.force.data();
-  const Vec3* t = grains_.torque.data();
-  const double* inv_m = grains_.inverse_mass.data();
-  const double* inv_i = grains_.inverse_inertia.data();
-#pragma omp parallel for schedule(static) num_threads(threads_) if (parallel(n))
-  for (std::size_t i = 0; i < n; ++i) {
-    // Floor grains have zero inverse mass and inertia: their velocity is prescribed.
-    if (inv_m[i] == 0.0) continue;
-    v[i] += (half_dt * inv_m[i]) * f[i];
-    w[i] += (half_dt * inv_i[i]) * t[i];
-  }
-}
-
-void World::drift_and_measure() {
+void World::kick_drift_and_measure(double half_dt, double t) {
   const std::size_t n = grains_.size();
   Vec3* x = grains_.position.data();
-  const Vec3* v = grains_.velocity.data();
+  Vec3* v = grains_.velocity.data();
+  Vec3* w = grains_.spin.data();
+  Vec3* f = grains_.force.data();
+  Vec3* torque = grains_.torque.data();
   const Vec3* ref = reference_position_.data();
   const double* inv_m = grains_.inverse_mass.data();
+  const double* inv_i = grains_.inverse_inertia.data();
+  const double* floor_base_z = grains_.floor_base_z.data();
   const double dt = config_.dt;
+  const double z_b = config_.floor.height(t);
+  const double v_b = config_.floor.velocity(t);
   double max_d2 = 0.0;
   bool finite = true;
 #pragma omp parallel for schedule(static) num_threads(threads_) if (parallel(n)) reduction(max : max_d2) reduction(&& : finite)
   for (std::size_t i = 0; i < n; ++i) {
-    if (inv_m[i] == 0.0) continue;
+    if (inv_m[i] == 0.0) {
+      // A floor grain: zero inverse mass and inertia, its motion prescribed (SPEC §5).
+      x[i].z = floor_base_z[i] + z_b;
+      v[i] = {0.0, 0.0, v_b};
+      f[i] = {};
+      torque[i] = {};
+      continue;
+    }
+    v[i] += (half_dt * inv_m[i]) * f[i];
+    w[i] += (half_dt * inv_i[i]) * torque[i];
     x[i] += dt * v[i];
+    // The forces of the new positions start from the weight; the contacts add to it.
+    f[i] = weight(inv_m[i]);
+    torque[i] = {};
     const Vec3 moved = x[i] - ref[i];
     const double d2 = dot(moved, moved);
     finite = finite && std::isfinite(d2) && std::isfinite(dot(v[i], v[i]));
@@ -118,93 +126,144 @@ void World::drift_and_measure() {
 void World::step() {
   if (!prepared_) prepare();
   const double dt = config_.dt;
-  // Velocity Verlet (SPEC §4): half kick, drift, forces at the new positions, half kick.
-  kick(0.5 * dt);
-  drift_and_measure();
+  // Velocity Verlet (SPEC §4): half kick, drift (the floor moved to the new time), forces
+  // at the new positions, half kick.
+  kick_drift_and_measure(0.5 * dt, time_origin_ + static_cast<double>(steps_ + 1) * dt);
   ++steps_;
-  const double t = time();
-  move_floor(t);
-  // Floor grains move at most max_excursion from where the list was built.
-  max_floor_displacement_ = config_.floor.max_excursion();
-  const double worst_pair_approach =
-      max_free_displacement_ + std::max(max_free_displacement_, max_floor_displacement_);
-  if (rebuild_requested_ || worst_pair_approach >= config_.skin) rebuild_neighbours();
-  compute_forces(dt);
-  kick(0.5 * dt);
+  // Two free grains approach by at most twice the largest free displacement since the
+  // list was built; pairs with a floor grain carry the floor's excursion in their skin.
+  if (rebuild_requested_ || 2.0 * max_free_displacement_ >= config_.skin) rebuild_neighbours();
+  compute_forces(dt, 0.5 * dt);
 }
 
 void World::advance_to(double t_end) {
   while (time() < t_end) step();
 }
 
-void World::compute_forces(double history_dt) {
+void World::compute_forces(double history_dt, std::optional<double> then_kick) {
+  if (config_.dimension == 2) {
+    compute_forces_in<Planar>(history_dt, then_kick);
+  } else {
+    compute_forces_in<Spatial>(history_dt, then_kick);
+  }
+}
+
+template <class S>
+void World::compute_forces_in(double history_dt, std::optional<double> then_kick) {
+  const std::size_t n = grains_.size();
   const std::size_t pairs = contacts_.size();
   const Vec3* x = grains_.position.data();
-  const Vec3* v = grains_.velocity.data();
-  const Vec3* w = grains_.spin.data();
+  Vec3* v = grains_.velocity.data();
+  Vec3* w = grains_.spin.data();
   const double* d = grains_.diameter.data();
-  const std::uint32_t* first = contacts_.first.data();
-  const std::uint32_t* second = contacts_.second.data();
-  Vec3* spring = contacts_.spring.data();
-  Vec3* pair_force = contacts_.force.data();
-  Vec3* pair_nxf = contacts_.normal_cross_tangential.data();
-  const ContactLaw law = config_.law;
-  const double dt = history_dt;
-  double worst_overlap = 0.0;
-
-  // Stage: contacts. Each pair on its own; history lives in spring[p].
-#pragma omp parallel for schedule(static) num_threads(threads_) if (parallel(pairs)) reduction(max : worst_overlap)
-  for (std::size_t p = 0; p < pairs; ++p) {
-    const std::uint32_t i = first[p], j = second[p];
-    const Vec3 r_ij = x[i] - x[j];
-    const double contact_distance = 0.5 * (d[i] + d[j]);
-    const double dist2 = dot(r_ij, r_ij);
-    if (dist2 > contact_distance * contact_distance) {
-      // Separated: the contact's history is deleted (SPEC §3).
-      spring[p] = {};
-      pair_force[p] = {};
-      pair_nxf[p] = {};
-      continue;
-    }
-    const double dist = std::sqrt(dist2);
-    ContactGeometry g;
-    g.normal = r_ij * (1.0 / dist);
-    g.overlap = contact_distance - dist;
-    g.relative_velocity = v[i] - v[j];
-    g.spin_lever = (0.5 * d[i]) * w[i] + (0.5 * d[j]) * w[j];
-    const ContactForce cf = contact_force(g, spring[p], law, dt);
-    pair_force[p] = cf.force_on_i;
-    pair_nxf[p] = cf.normal_cross_tangential;
-    worst_overlap = std::max(worst_overlap, g.overlap / std::min(d[i], d[j]));
-  }
-  if (!(worst_overlap <= config_.max_overlap_fraction)) report_overlap();
-
-  // Stage: forces. Each grain sums its pair ends in pair order.
-  const std::size_t n = grains_.size();
-  const std::uint32_t* offset = contacts_.grain_offset.data();
-  const std::uint32_t* entries = contacts_.grain_entries.data();
   const double* inv_m = grains_.inverse_mass.data();
   Vec3* f = grains_.force.data();
-  Vec3* t = grains_.torque.data();
-  const double gravity = config_.gravity;
-#pragma omp parallel for schedule(static) num_threads(threads_) if (parallel(n))
-  for (std::size_t i = 0; i < n; ++i) {
-    if (inv_m[i] == 0.0) continue;
-    Vec3 force{0.0, 0.0, -gravity / inv_m[i]};
-    Vec3 nxf_sum{};
-    for (std::uint32_t e = offset[i]; e < offset[i + 1]; ++e) {
-      const std::uint32_t p = entries[e] >> 1;
-      if (entries[e] & 1U) {
-        force -= pair_force[p];
-      } else {
-        force += pair_force[p];
+  Vec3* t = grains_.torque.data();  // sums n x F_t over the contacts until the last stage
+  const std::uint32_t* first = contacts_.first.data();
+  const std::uint32_t* second = contacts_.second.data();
+  const std::uint32_t* pair_begin = contacts_.pair_begin.data();
+  const std::uint32_t* block_begin = contacts_.block_begin.data();
+  const std::size_t blocks = contacts_.block_begin.empty() ? 0 : contacts_.block_begin.size() - 1;
+  Vec3* spring = contacts_.spring.data();
+  const ContactLaw law = config_.law;
+  const double dt = history_dt;
+  const bool kick = then_kick.has_value();
+  const double half_dt = then_kick.value_or(0.0);
+  const double* inv_i = grains_.inverse_inertia.data();
+  double worst_overlap = 0.0;
+
+#pragma omp parallel num_threads(threads_) if (parallel(pairs))
+  {
+    // Stage: contacts, the even blocks and then the odd ones. A pair adds its force to
+    // both of its grains (i in block b, j in b or b + 1), so two blocks of one parity
+    // never write the same grain; within a block the pairs run in list order.
+    for (std::size_t parity = 0; parity < 2; ++parity) {
+#pragma omp for schedule(dynamic, 1) reduction(max : worst_overlap)
+      for (std::size_t b = parity; b < blocks; b += 2) {
+        // The block's pairs a batch of candidates at a time, in list order: first which
+        // of them touch (no branch per pair; the springs of all are cleared and the
+        // touching ones kept in the batch), then the contact law on the touching ones,
+        // a SIMD vector at a time, then each pair's force added to its two grains in list
+        // order, so every grain sums its contributions in the same order at any thread
+        // count.
+        std::uint32_t touching_pair[kContactBatch];
+        ContactBatchOf<S> batch;
+        const std::uint32_t block_end = pair_begin[block_begin[b + 1]];
+        for (std::uint32_t chunk = pair_begin[block_begin[b]]; chunk < block_end; chunk += kContactBatch) {
+          const std::uint32_t end = std::min(block_end, chunk + kContactBatch);
+          std::uint32_t touching = 0;
+          for (std::uint32_t p = chunk; p < end; ++p) {
+            const std::uint32_t i = first[p], j = second[p];
+            const Vec3 r_ij = x[i] - x[j];
+            const double contact_distance = 0.5 * (d[i] + d[j]);
+            const double dist2 = S::dimension == 2 ? r_ij.x * r_ij.x + r_ij.z * r_ij.z : dot(r_ij, r_ij);
+            touching_pair[touching] = p;
+            batch.rx[touching] = r_ij.x;
+            batch.rz[touching] = r_ij.z;
+            batch.ux[touching] = spring[p].x;
+            batch.uz[touching] = spring[p].z;
+            if constexpr (S::dimension == 3) {
+              batch.ry[touching] = r_ij.y;
+              batch.uy[touching] = spring[p].y;
+            }
+            batch.dist2[touching] = dist2;
+            batch.reach[touching] = contact_distance;
+            // Separated pairs lose their history (SPEC §3); touching ones get theirs back.
+            spring[p] = {};
+            touching += dist2 <= contact_distance * contact_distance ? 1U : 0U;
+          }
+          for (std::uint32_t k = 0; k < touching; ++k) {
+            const std::uint32_t i = first[touching_pair[k]], j = second[touching_pair[k]];
+            const Vec3 relative_velocity = v[i] - v[j];
+            batch.vx[k] = relative_velocity.x;
+            batch.vz[k] = relative_velocity.z;
+            if constexpr (S::dimension == 3) {
+              batch.vy[k] = relative_velocity.y;
+              const Vec3 lever = (0.5 * d[i]) * w[i] + (0.5 * d[j]) * w[j];
+              batch.lx[k] = lever.x;
+              batch.ly[k] = lever.y;
+              batch.lz[k] = lever.z;
+            } else {
+              batch.lever[k] = (0.5 * d[i]) * w[i].y + (0.5 * d[j]) * w[j].y;
+            }
+          }
+          batch.evaluate(touching, law, dt);
+          for (std::uint32_t k = 0; k < touching; ++k) {
+            const std::uint32_t p = touching_pair[k];
+            const std::uint32_t i = first[p], j = second[p];
+            if constexpr (S::dimension == 3) {
+              spring[p] = {batch.ux[k], batch.uy[k], batch.uz[k]};
+              const Vec3 force{batch.fx[k], batch.fy[k], batch.fz[k]};
+              const Vec3 nxf{batch.tx[k], batch.ty[k], batch.tz[k]};
+              f[i] += force;
+              t[i] += nxf;
+              f[j] -= force;
+              t[j] += nxf;
+            } else {
+              spring[p] = {batch.ux[k], 0.0, batch.uz[k]};
+              f[i].x += batch.fx[k];
+              f[i].z += batch.fz[k];
+              t[i].y += batch.nxf[k];
+              f[j].x -= batch.fx[k];
+              f[j].z -= batch.fz[k];
+              t[j].y += batch.nxf[k];
+            }
+            worst_overlap = std::max(worst_overlap, batch.overlap[k] / std::min(d[i], d[j]));
+          }
+        }
       }
-      nxf_sum += pair_nxf[p];
     }
-    f[i] = force;
-    // T_k = -(d_k/2) n x F_t for both grains of a pair (SPEC §3).
-    t[i] = (-0.5 * d[i]) * nxf_sum;
+    // Stage: torques, T_k = -(d_k/2) n x F_t for both grains of a pair (SPEC §3), and the
+    // closing half kick of the step.
+#pragma omp for schedule(static)
+    for (std::size_t i = 0; i < n; ++i) {
+      t[i] = (-0.5 * d[i]) * t[i];
+      if (!kick || inv_m[i] == 0.0) continue;
+      v[i] += (half_dt * inv_m[i]) * f[i];
+      w[i] += (half_dt * inv_i[i]) * t[i];
+    }
   }
+  if (!(worst_overlap <= config_.max_overlap_fraction)) report_overlap();
 }
 
 void World::check_finite() const {

@@ -1,10 +1,14 @@
 #pragma once
 // The DEM world: grains, contacts with history, the vibrating floor, and the step.
 // A step reads as stages: kick-drift -> floor -> neighbours (when needed) -> contacts and
-// forces -> kick. Deterministic for any thread count: each contact is computed on its own
-// (in parallel), then each grain sums its contacts in a fixed order.
+// forces -> kick. Deterministic for any thread count: grains are sorted into slabs of
+// cells (see ContactList::block_begin); a pair only joins grains of one slab or of two
+// neighbouring ones, so the even slabs and then the odd slabs can each be swept in
+// parallel, every pair adding its force to both grains at once, and every grain receives
+// its contributions in the same order whatever the number of threads.
 #include <cstdint>
 #include <limits>
+#include <optional>
 #include <string>
 #include <vector>
 
@@ -19,7 +23,11 @@ struct WorldConfig {
   ContactLaw law;
   double dt = 1e-3;
   double gravity = 1.0;  // along -z
-  double skin = 0.3;     // Verlet skin beyond contact distance, core units (d)
+  // Verlet skin beyond contact distance between two free grains, core units (d). Pairs
+  // with a floor grain get the floor's excursion (2A) on top, since the floor moves by up
+  // to that much between rebuilds without ever triggering one.
+  double skin = kDefaultSkin;
+  static constexpr double kDefaultSkin = 0.3;
   // Free grains whose centre is below z = 0 and farther than this from the z axis leave
   // the disk (SPEC §6) and are removed at the next neighbour rebuild.
   double removal_radius = std::numeric_limits<double>::infinity();
@@ -39,15 +47,17 @@ struct RemovalTally {
   double volume = 0.0;  // sum of grain volumes (3D) or areas (2D), core units
 };
 
-// Contacts as structure of arrays. Pair p joins grains first[p] < ... (indices into the
-// current grain order); spring[p] is its tangential history.
+// Candidate pairs (within contact distance plus skin) as structure of arrays, grouped by
+// their first grain: pair p joins grains first[p] < second[p] (indices into the current
+// grain order), and grain i's pairs are [pair_begin[i], pair_begin[i + 1]) in increasing
+// second[p]. spring[p] is the pair's tangential history (zero while it does not touch).
 struct ContactList {
   std::vector<std::uint32_t> first, second;
   std::vector<Vec3> spring;
-  std::vector<Vec3> force;                    // on `first`, last force evaluation
-  std::vector<Vec3> normal_cross_tangential;  // n x F_t
-  // Per grain, the pair ends in pair order: entry 2p for `first`, 2p+1 for `second`.
-  std::vector<std::uint32_t> grain_offset, grain_entries;
+  std::vector<std::uint32_t> pair_begin;  // size grains + 1
+  // Grains [block_begin[b], block_begin[b + 1]) form block b: one slab of cells along x.
+  // A pair's second grain lies in its first grain's block or in the next one.
+  std::vector<std::uint32_t> block_begin;
   std::size_t size() const { return first.size(); }
 };
 
@@ -103,11 +113,19 @@ class World {
  private:
   friend struct WorldCodec;
 
-  void kick(double half_dt);
-  void drift_and_measure();
-  void move_floor(double t);
+  // The first half of a step: half kick, drift, the floor placed at time t, the forces
+  // reset to the weights, and the largest free displacement since the last rebuild.
+  void kick_drift_and_measure(double half_dt, double t);
+  void place_floor(double t);
   void rebuild_neighbours();
-  void compute_forces(double history_dt);
+  // Adds the contact forces to the forces in place (weights), turns the summed n x F_t
+  // into torques, and then kicks by then_kick (the step's second half kick), if given.
+  void compute_forces(double history_dt, std::optional<double> then_kick);
+  template <class S>
+  void compute_forces_in(double history_dt, std::optional<double> then_kick);
+  Vec3 weight(double inverse_mass) const {
+    return inverse_mass == 0.0 ? Vec3{} : Vec3{0.0, 0.0, -config_.gravity / inverse_mass};
+  }
   void check_finite() const;
   [[noreturn]] void report_overlap() const;
 
@@ -126,7 +144,6 @@ class World {
   bool prepared_ = false;
   bool rebuild_requested_ = true;
   double max_free_displacement_ = 0.0;
-  double max_floor_displacement_ = 0.0;
 };
 
 }  // namespace pileflow::dem

@@ -222,7 +222,6 @@ JobState build(const proto::JobSpec& spec, const RunOptions& options) {
   config.floor.angular_frequency = 2.0 * std::numbers::pi * scale.frequency_to_core(spec.frequency_hz());
   // Placeholder ramp far in the future until settling ends (then set for real).
   config.floor.ramp_start = std::numeric_limits<double>::infinity();
-  config.skin = 0.3 + config.floor.max_excursion();
 
   JobState s;
   s.world.emplace(config, threads);
