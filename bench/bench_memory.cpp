@@ -101,13 +101,13 @@ int main(int argc, char** argv) {
   const std::size_t grain_bytes = bytes(g.position) + bytes(g.velocity) + bytes(g.spin) + bytes(g.force) +
                                   bytes(g.torque) + bytes(g.diameter) + bytes(g.inverse_mass) +
                                   bytes(g.inverse_inertia) + bytes(g.id) + bytes(g.kind) + bytes(g.floor_base_z);
-  const std::size_t pair_bytes = bytes(c.first) + bytes(c.second) + bytes(c.spring);
+  const std::size_t pair_bytes = bytes(c.first) + bytes(c.second) + bytes(c.spring) + bytes(c.touching);
   const std::size_t end_bytes = bytes(c.pair_begin) + bytes(c.block_begin);
   const std::size_t reference_bytes = g.size() * sizeof(pileflow::dem::Vec3);  // positions at the last rebuild
   const double n = static_cast<double>(g.size());
   std::size_t touching = 0;
   for (std::size_t p = 0; p < c.size(); ++p) {
-    const auto& u = c.spring[p];
+    const auto u = c.history(p);
     if (u.x != 0.0 || u.y != 0.0 || u.z != 0.0) ++touching;
   }
 

@@ -4,7 +4,8 @@
 
 namespace pileflow::dem {
 namespace {
-// "PFW2": the contact list grouped by first grain (pair_begin, block_begin). Format 1
+// "PFW2": the contact list grouped by first grain (pair_begin, block_begin), with a
+// touching flag per pair. Format 1
 // ("PFW1") kept per-pair forces and per-grain pair ends; it is refused by name.
 constexpr std::uint32_t kMagic = 0x32574650;
 constexpr std::uint32_t kMagicFormat1 = 0x31574650;
@@ -26,6 +27,7 @@ void WorldCodec::write(const World& w, ByteWriter& out) {
   out.put_vector(c.first);
   out.put_vector(c.second);
   out.put_vector(c.spring);
+  out.put_vector(c.touching);
   out.put_vector(c.pair_begin);
   out.put_vector(c.block_begin);
   out.put_vector(w.reference_position_);
@@ -52,6 +54,7 @@ World WorldCodec::read(ByteReader& in, int threads) {
   c.first = in.get_vector<std::uint32_t>();
   c.second = in.get_vector<std::uint32_t>();
   c.spring = in.get_vector<Vec3>();
+  c.touching = in.get_vector<std::uint8_t>();
   c.pair_begin = in.get_vector<std::uint32_t>();
   c.block_begin = in.get_vector<std::uint32_t>();
   w.reference_position_ = in.get_vector<Vec3>();
@@ -60,6 +63,7 @@ World WorldCodec::read(ByteReader& in, int threads) {
   Grains::each_array(g, [&](const auto& v) { grains_consistent = grains_consistent && v.size() == n; });
   const bool consistent = grains_consistent &&
                           c.second.size() == c.first.size() && c.spring.size() == c.first.size() &&
+                          c.touching.size() == c.first.size() &&
                           (c.pair_begin.empty() ? c.first.empty() : c.pair_begin.size() == n + 1) &&
                           (w.reference_position_.empty() || w.reference_position_.size() == n);
   if (!consistent) throw std::runtime_error("checkpoint is inconsistent (array sizes differ)");

@@ -29,7 +29,7 @@ void World::rebuild_neighbours() {
   // Contact histories in id form, before indices change.
   std::vector<HistoryEntry> history;
   for (std::size_t p = 0; p < contacts_.size(); ++p) {
-    const Vec3& u = contacts_.spring[p];
+    const Vec3 u = contacts_.history(p);
     if (u.x == 0.0 && u.y == 0.0 && u.z == 0.0) continue;
     const std::uint64_t a = grains_.id[contacts_.first[p]], b = grains_.id[contacts_.second[p]];
     history.push_back(a < b ? HistoryEntry{a, b, u} : HistoryEntry{b, a, -u});
@@ -179,6 +179,7 @@ void World::rebuild_neighbours() {
   }
   const std::size_t pairs = next.first.size();
   next.spring.assign(pairs, Vec3{});
+  next.touching.assign(pairs, 0);
 
   // History transfer by id: the entries are sorted by (low, high), so the ones whose low
   // id is a are the range [history_begin[a], history_begin[a + 1]), a few at most.
@@ -192,6 +193,7 @@ void World::rebuild_neighbours() {
       for (std::uint32_t k = history_begin[low]; k < history_begin[low + 1]; ++k) {
         if (history[k].high == high) {
           next.spring[p] = a < b ? history[k].spring : -history[k].spring;
+          next.touching[p] = 1;
           break;
         }
       }

@@ -3,6 +3,7 @@
 #include <algorithm>
 #include <cmath>
 #include <numbers>
+#include <omp.h>
 
 #include "core/dem/blowup.h"
 #include "core/dem/contact_batch.h"
@@ -98,26 +99,30 @@ void World::kick_drift_and_measure(double half_dt, double t) {
   const double v_b = config_.floor.velocity(t);
   double max_d2 = 0.0;
   bool finite = true;
-#pragma omp parallel for schedule(static) num_threads(threads_) if (parallel(n)) reduction(max : max_d2) reduction(&& : finite)
-  for (std::size_t i = 0; i < n; ++i) {
-    if (inv_m[i] == 0.0) {
-      // A floor grain: zero inverse mass and inertia, its motion prescribed (SPEC §5).
-      x[i].z = floor_base_z[i] + z_b;
-      v[i] = {0.0, 0.0, v_b};
-      f[i] = {};
+#pragma omp parallel num_threads(threads_) if (parallel(n)) reduction(max : max_d2) reduction(&& : finite)
+  {
+    // The grains of this thread's blocks (as in the force stage, so each stays in its cache).
+    const auto range = thread_grains(omp_get_thread_num(), omp_get_num_threads());
+    for (std::size_t i = range.first; i < range.second; ++i) {
+      if (inv_m[i] == 0.0) {
+        // A floor grain: zero inverse mass and inertia, its motion prescribed (SPEC §5).
+        x[i].z = floor_base_z[i] + z_b;
+        v[i] = {0.0, 0.0, v_b};
+        f[i] = {};
+        torque[i] = {};
+        continue;
+      }
+      v[i] += (half_dt * inv_m[i]) * f[i];
+      w[i] += (half_dt * inv_i[i]) * torque[i];
+      x[i] += dt * v[i];
+      // The forces of the new positions start from the weight; the contacts add to it.
+      f[i] = weight(inv_m[i]);
       torque[i] = {};
-      continue;
+      const Vec3 moved = x[i] - ref[i];
+      const double d2 = dot(moved, moved);
+      finite = finite && std::isfinite(d2) && std::isfinite(dot(v[i], v[i]));
+      max_d2 = std::max(max_d2, d2);
     }
-    v[i] += (half_dt * inv_m[i]) * f[i];
-    w[i] += (half_dt * inv_i[i]) * torque[i];
-    x[i] += dt * v[i];
-    // The forces of the new positions start from the weight; the contacts add to it.
-    f[i] = weight(inv_m[i]);
-    torque[i] = {};
-    const Vec3 moved = x[i] - ref[i];
-    const double d2 = dot(moved, moved);
-    finite = finite && std::isfinite(d2) && std::isfinite(dot(v[i], v[i]));
-    max_d2 = std::max(max_d2, d2);
   }
   if (!finite) check_finite();
   max_free_displacement_ = std::sqrt(max_d2);
@@ -140,6 +145,37 @@ void World::advance_to(double t_end) {
   while (time() < t_end) step();
 }
 
+std::pair<std::size_t, std::size_t> World::thread_blocks(int thread, int team) const {
+  const auto& block_begin = contacts_.block_begin;
+  const std::size_t blocks = block_begin.empty() ? 0 : block_begin.size() - 1;
+  const auto start = [&](int k) -> std::size_t {
+    if (k <= 0) return 0;
+    if (k >= team) return blocks;
+    // The first block whose first pair is at or past k/team of the pairs.
+    const std::uint64_t target = static_cast<std::uint64_t>(contacts_.size()) * static_cast<std::uint64_t>(k) /
+                                 static_cast<std::uint64_t>(team);
+    std::size_t lo = 0, hi = blocks;
+    while (lo < hi) {
+      const std::size_t mid = (lo + hi) / 2;
+      if (contacts_.pair_begin[block_begin[mid]] < target) lo = mid + 1;
+      else hi = mid;
+    }
+    return lo;
+  };
+  return {start(thread), start(thread + 1)};
+}
+
+std::pair<std::size_t, std::size_t> World::thread_grains(int thread, int team) const {
+  const std::size_t n = grains_.size();
+  const auto& block_begin = contacts_.block_begin;
+  if (block_begin.empty() || block_begin.back() != n) {
+    return {n * static_cast<std::size_t>(thread) / static_cast<std::size_t>(team),
+            n * static_cast<std::size_t>(thread + 1) / static_cast<std::size_t>(team)};
+  }
+  const auto blocks = thread_blocks(thread, team);
+  return {block_begin[blocks.first], block_begin[blocks.second]};
+}
+
 void World::compute_forces(double history_dt, std::optional<double> then_kick) {
   if (config_.dimension == 2) {
     compute_forces_in<Planar>(history_dt, then_kick);
@@ -150,7 +186,6 @@ void World::compute_forces(double history_dt, std::optional<double> then_kick) {
 
 template <class S>
 void World::compute_forces_in(double history_dt, std::optional<double> then_kick) {
-  const std::size_t n = grains_.size();
   const std::size_t pairs = contacts_.size();
   const Vec3* x = grains_.position.data();
   Vec3* v = grains_.velocity.data();
@@ -163,8 +198,8 @@ void World::compute_forces_in(double history_dt, std::optional<double> then_kick
   const std::uint32_t* second = contacts_.second.data();
   const std::uint32_t* pair_begin = contacts_.pair_begin.data();
   const std::uint32_t* block_begin = contacts_.block_begin.data();
-  const std::size_t blocks = contacts_.block_begin.empty() ? 0 : contacts_.block_begin.size() - 1;
   Vec3* spring = contacts_.spring.data();
+  std::uint8_t* in_contact = contacts_.touching.data();
   const ContactLaw law = config_.law;
   const double dt = history_dt;
   const bool kick = then_kick.has_value();
@@ -177,16 +212,23 @@ void World::compute_forces_in(double history_dt, std::optional<double> then_kick
     // Stage: contacts, the even blocks and then the odd ones. A pair adds its force to
     // both of its grains (i in block b, j in b or b + 1), so two blocks of one parity
     // never write the same grain; within a block the pairs run in list order.
+    // Each thread sweeps a contiguous run of blocks (about equal pair counts), so its
+    // grains stay in its cache from step to step; any split gives the same result.
+    const auto my_blocks = thread_blocks(omp_get_thread_num(), omp_get_num_threads());
+    double my_worst_overlap = 0.0;
     for (std::size_t parity = 0; parity < 2; ++parity) {
-#pragma omp for schedule(dynamic, 1) reduction(max : worst_overlap)
-      for (std::size_t b = parity; b < blocks; b += 2) {
+      if (parity == 1) {
+#pragma omp barrier
+      }
+      for (std::size_t b = my_blocks.first + (my_blocks.first % 2 == parity ? 0 : 1); b < my_blocks.second; b += 2) {
         // The block's pairs a batch of candidates at a time, in list order: first which
-        // of them touch (no branch per pair; the springs of all are cleared and the
-        // touching ones kept in the batch), then the contact law on the touching ones,
+        // of them touch (no branch per pair: each is written to the batch and only the
+        // touching ones advance it), then the contact law on the touching ones,
         // a SIMD vector at a time, then each pair's force added to its two grains in list
         // order, so every grain sums its contributions in the same order at any thread
         // count.
         std::uint32_t touching_pair[kContactBatch];
+        std::uint8_t touched_before[kContactBatch];
         ContactBatchOf<S> batch;
         const std::uint32_t block_end = pair_begin[block_begin[b + 1]];
         for (std::uint32_t chunk = pair_begin[block_begin[b]]; chunk < block_end; chunk += kContactBatch) {
@@ -197,27 +239,29 @@ void World::compute_forces_in(double history_dt, std::optional<double> then_kick
             const Vec3 r_ij = x[i] - x[j];
             const double contact_distance = 0.5 * (d[i] + d[j]);
             const double dist2 = S::dimension == 2 ? r_ij.x * r_ij.x + r_ij.z * r_ij.z : dot(r_ij, r_ij);
+            const std::uint8_t now = dist2 <= contact_distance * contact_distance ? 1U : 0U;
             touching_pair[touching] = p;
+            touched_before[touching] = in_contact[p];
             batch.rx[touching] = r_ij.x;
             batch.rz[touching] = r_ij.z;
-            batch.ux[touching] = spring[p].x;
-            batch.uz[touching] = spring[p].z;
-            if constexpr (S::dimension == 3) {
-              batch.ry[touching] = r_ij.y;
-              batch.uy[touching] = spring[p].y;
-            }
+            if constexpr (S::dimension == 3) batch.ry[touching] = r_ij.y;
             batch.dist2[touching] = dist2;
             batch.reach[touching] = contact_distance;
-            // Separated pairs lose their history (SPEC §3); touching ones get theirs back.
-            spring[p] = {};
-            touching += dist2 <= contact_distance * contact_distance ? 1U : 0U;
+            in_contact[p] = now;
+            touching += now;
           }
           for (std::uint32_t k = 0; k < touching; ++k) {
-            const std::uint32_t i = first[touching_pair[k]], j = second[touching_pair[k]];
+            const std::uint32_t p = touching_pair[k];
+            const std::uint32_t i = first[p], j = second[p];
+            // A contact that has just formed starts from no history (SPEC §3).
+            const Vec3 u = touched_before[k] ? spring[p] : Vec3{};
+            batch.ux[k] = u.x;
+            batch.uz[k] = u.z;
             const Vec3 relative_velocity = v[i] - v[j];
             batch.vx[k] = relative_velocity.x;
             batch.vz[k] = relative_velocity.z;
             if constexpr (S::dimension == 3) {
+              batch.uy[k] = u.y;
               batch.vy[k] = relative_velocity.y;
               const Vec3 lever = (0.5 * d[i]) * w[i] + (0.5 * d[j]) * w[j];
               batch.lx[k] = lever.x;
@@ -248,15 +292,18 @@ void World::compute_forces_in(double history_dt, std::optional<double> then_kick
               f[j].z -= batch.fz[k];
               t[j].y += batch.nxf[k];
             }
-            worst_overlap = std::max(worst_overlap, batch.overlap[k] / std::min(d[i], d[j]));
+            my_worst_overlap = std::max(my_worst_overlap, batch.overlap[k] / std::min(d[i], d[j]));
           }
         }
       }
     }
+#pragma omp critical(pileflow_worst_overlap)
+    worst_overlap = std::max(worst_overlap, my_worst_overlap);
+#pragma omp barrier
     // Stage: torques, T_k = -(d_k/2) n x F_t for both grains of a pair (SPEC §3), and the
-    // closing half kick of the step.
-#pragma omp for schedule(static)
-    for (std::size_t i = 0; i < n; ++i) {
+    // closing half kick of the step, over this thread's grains.
+    const auto my_grains = thread_grains(omp_get_thread_num(), omp_get_num_threads());
+    for (std::size_t i = my_grains.first; i < my_grains.second; ++i) {
       t[i] = (-0.5 * d[i]) * t[i];
       if (!kick || inv_m[i] == 0.0) continue;
       v[i] += (half_dt * inv_m[i]) * f[i];
@@ -309,7 +356,7 @@ Energies World::energies() const {
         0.5 * (grains_.diameter[i] + grains_.diameter[j]) - norm(grains_.position[i] - grains_.position[j]);
     if (overlap < 0.0) continue;
     ++e.contacts;
-    const Vec3& u = contacts_.spring[p];
+    const Vec3 u = contacts_.history(p);
     e.elastic += 0.5 * config_.law.normal_stiffness * overlap * overlap +
                  0.5 * config_.law.tangential_stiffness * dot(u, u);
   }
@@ -338,7 +385,8 @@ std::string World::state_hash() const {
     h = job::fnv1a64(&grains_.spin[i], sizeof(Vec3), h);
   }
   for (std::size_t p = 0; p < contacts_.size(); ++p) {
-    h = job::fnv1a64(&contacts_.spring[p], sizeof(Vec3), h);
+    const Vec3 u = contacts_.history(p);
+    h = job::fnv1a64(&u, sizeof(Vec3), h);
   }
   return job::hex64(h);
 }

@@ -9,6 +9,7 @@
 #include <cstdint>
 #include <limits>
 #include <optional>
+#include <utility>
 #include <string>
 #include <vector>
 
@@ -50,10 +51,14 @@ struct RemovalTally {
 // Candidate pairs (within contact distance plus skin) as structure of arrays, grouped by
 // their first grain: pair p joins grains first[p] < second[p] (indices into the current
 // grain order), and grain i's pairs are [pair_begin[i], pair_begin[i + 1]) in increasing
-// second[p]. spring[p] is the pair's tangential history (zero while it does not touch).
+// second[p]. touching[p] says whether the pair touched at the last force evaluation;
+// only then is spring[p] its tangential history (a separated pair has none, SPEC §3, and
+// its stale spring is never read: history() gives zero).
 struct ContactList {
   std::vector<std::uint32_t> first, second;
   std::vector<Vec3> spring;
+  std::vector<std::uint8_t> touching;
+  Vec3 history(std::size_t p) const { return touching[p] ? spring[p] : Vec3{}; }
   std::vector<std::uint32_t> pair_begin;  // size grains + 1
   // Grains [block_begin[b], block_begin[b + 1]) form block b: one slab of cells along x.
   // A pair's second grain lies in its first grain's block or in the next one.
@@ -123,6 +128,10 @@ class World {
   void compute_forces(double history_dt, std::optional<double> then_kick);
   template <class S>
   void compute_forces_in(double history_dt, std::optional<double> then_kick);
+  // Thread `thread` of a team of `team` works on a contiguous run of blocks with about
+  // equal pair counts, and on their grains (all grains split evenly before the first list).
+  std::pair<std::size_t, std::size_t> thread_blocks(int thread, int team) const;
+  std::pair<std::size_t, std::size_t> thread_grains(int thread, int team) const;
   Vec3 weight(double inverse_mass) const {
     return inverse_mass == 0.0 ? Vec3{} : Vec3{0.0, 0.0, -config_.gravity / inverse_mass};
   }
