@@ -4,6 +4,7 @@
 #include <filesystem>
 #include <fstream>
 #include <iostream>
+#include <map>
 
 #include "client/command.h"
 #include "core/analysis/analysis.h"
@@ -27,17 +28,23 @@ struct AnalyzeOptions {
 
 nlohmann::json number(double v) { return std::isfinite(v) ? nlohmann::json(v) : nlohmann::json(nullptr); }
 
+// One line per interval (one per match when it has none): the match's window, velocity,
+// error and refusal beside the interval's Dt, shift, f_cc, second-peak ratio, dropouts,
+// refusal and kept flag.
 std::string pattern_csv(const LabAnalysis& lab) {
-  std::string out = "t_s,r_mm,window,half_window_mm,dt_s,shift_mm,f_cc,kept\n";
+  std::string out =
+      "t_s,r_mm,window,half_window_mm,usable_fraction,v_t0_mm_s,v_t0_err_mm_s,match_refusal,"
+      "dt_s,shift_mm,f_cc,second_peak_ratio,dropout_fraction,refusal,kept\n";
   for (const auto& m : lab.pattern_matches) {
-    if (m.intervals.empty()) {
-      out += number_text(m.t_s) + "," + number_text(m.r_mm) + "," + to_string(m.window) + "," +
-             number_text(m.half_window_mm) + ",NaN,NaN,NaN,0\n";
-    }
+    const std::string match = number_text(m.t_s) + "," + number_text(m.r_mm) + "," + to_string(m.window) + "," +
+                              number_text(m.half_window_mm) + "," + number_text(m.usable_fraction) + "," +
+                              number_text(m.velocity_mm_s) + "," + number_text(m.velocity_err_mm_s) + "," +
+                              to_string(m.refusal) + ",";
+    if (m.intervals.empty()) out += match + "NaN,NaN,NaN,NaN,NaN,-,0\n";
     for (const auto& i : m.intervals) {
-      out += number_text(m.t_s) + "," + number_text(m.r_mm) + "," + to_string(m.window) + "," +
-             number_text(m.half_window_mm) + "," + number_text(i.dt_s) + "," + number_text(i.shift_mm) + "," +
-             number_text(i.correlation) + "," + (i.kept ? "1" : "0") + "\n";
+      out += match + number_text(i.dt_s) + "," + number_text(i.shift_mm) + "," + number_text(i.correlation) + "," +
+             number_text(i.second_peak_ratio) + "," + number_text(i.dropout_fraction) + "," + to_string(i.refusal) +
+             "," + (i.kept ? "1" : "0") + "\n";
     }
   }
   return out;
@@ -53,13 +60,24 @@ nlohmann::json summary_json(const LabAnalysis& lab) {
   j["mu"] = lab.mu;
   j["points_used"] = fits.ndt_bulk_mu_fixed.used.size();
   j["points_used_c0"] = fits.ndt_surface.used.size();
+  j["points_refused_c0"] = fits.ndt_surface.refused.size();
   j["v_vib_mm_s"] = lab.v_vib_mm_s;
+  j["warnings"] = lab.warnings;
   j["analysis"] = fits_json(lab.result);
   nlohmann::json windows = nlohmann::json::array();
   for (const auto& m : lab.pattern_matches) {
+    nlohmann::json intervals = nlohmann::json::array();
+    for (const auto& i : m.intervals) {
+      intervals.push_back({{"dt_s", i.dt_s}, {"shift_mm", number(i.shift_mm)}, {"f_cc", number(i.correlation)},
+                           {"second_peak_ratio", number(i.second_peak_ratio)},
+                           {"dropout_fraction", i.dropout_fraction}, {"refusal", to_string(i.refusal)}});
+    }
     windows.push_back({{"t_s", m.t_s}, {"r_mm", m.r_mm}, {"window", to_string(m.window)},
-                       {"half_window_mm", m.half_window_mm}, {"matches_kept", m.kept},
-                       {"v_t0_mm_s", number(m.velocity_mm_s)}});
+                       {"half_window_mm", m.half_window_mm}, {"usable_fraction", m.usable_fraction},
+                       {"matches_kept", m.kept}, {"v_t0_mm_s", number(m.velocity_mm_s)},
+                       {"v_t0_err_mm_s", number(m.velocity_err_mm_s)},
+                       {"matched_v_t0_mm_s", number(m.matched_velocity_mm_s)},
+                       {"refusal", to_string(m.refusal)}, {"intervals", intervals}});
   }
   j["surface_velocity"] = windows;
   return j;
@@ -80,12 +98,13 @@ std::string cell(double v, int width, int precision) {
 }
 
 void print_table(const LabAnalysis& lab, std::ostream& out) {
-  out << "     t_s   r_mm    h_mm   slope  q_mm2_s  v_bar_mm_s  v_t0_mm_s  window\n";
+  out << "     t_s   r_mm    h_mm   slope  q_mm2_s  v_bar_mm_s  v_t0_mm_s  v_t0_err  window  surface match\n";
   for (std::size_t i = 0; i < lab.result.measurements.size(); ++i) {
     const auto& r = lab.result.measurements[i];
     out << cell(r.t_s, 8, 3) << cell(r.r_mm, 7, 1) << cell(r.h_mm, 8, 3) << cell(r.slope, 8, 4)
-        << cell(r.q_mm2_s, 9, 4) << cell(r.v_bar_mm_s, 12, 4) << cell(r.v_t0_mm_s, 11, 4) << "  "
-        << to_string(lab.pattern_matches[i].window) << "\n";
+        << cell(r.q_mm2_s, 9, 4) << cell(r.v_bar_mm_s, 12, 4) << cell(r.v_t0_mm_s, 11, 4)
+        << cell(r.v_t0_err_mm_s, 10, 4) << "  " << to_string(lab.pattern_matches[i].window) << "  "
+        << (r.v_t0_refusal.empty() ? "kept" : "refused: " + r.v_t0_refusal) << "\n";
   }
   const auto line = [&](const FitResult& f, const char* label) {
     const auto& p = f.parameters[0];
@@ -102,6 +121,18 @@ void print_table(const LabAnalysis& lab, std::ostream& out) {
       << general(free.parameters[0].std_error) << ", mu = " << general(free.parameters[1].value) << " ± "
       << general(free.parameters[1].std_error) << ", correlation " << cell(free.correlation, 0, 3)
       << (free.ok ? "" : "  (" + free.note + ")") << "\n";
+  const auto& surface = lab.result.fits.ndt_surface;
+  std::map<std::string, std::size_t> reasons;
+  for (const auto& refused : surface.refused) {
+    const std::string reason = to_string(refused.reason);
+    ++reasons[refused.detail.empty() ? reason : reason + ": " + refused.detail];
+  }
+  if (!reasons.empty()) {
+    out << "surface points refused:";
+    for (const auto& [reason, count] : reasons) out << " " << count << " " << reason << ";";
+    out << "\n";
+  }
+  for (const auto& warning : lab.warnings) out << "WARNING: " << warning << "\n";
 }
 
 int run_analyze(const AnalyzeOptions& options) {
@@ -128,6 +159,7 @@ int run_analyze(const AnalyzeOptions& options) {
   }
   if (options.json) std::cout << summary_json(lab).dump(2) << "\n";
   else print_table(lab, std::cout);
+
   return lab.result.fits.ndt_bulk_mu_fixed.ok ? 0 : 1;
 }
 

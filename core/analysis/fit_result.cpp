@@ -8,6 +8,7 @@ const char* to_string(Refusal reason) {
     case Refusal::too_thin: return "too thin";
     case Refusal::slope_at_or_above_mu: return "s >= mu";
     case Refusal::non_positive_slope: return "s <= 0";
+    case Refusal::surface_match_refused: return "surface match refused";
   }
   return "unknown";
 }

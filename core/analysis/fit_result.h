@@ -12,12 +12,14 @@ enum class Refusal {
   too_thin,           // h (or the profile) too thin for the model
   slope_at_or_above_mu,  // s >= mu: outside the NDT model's domain
   non_positive_slope,    // s <= 0: no downslope direction
+  surface_match_refused,  // the pattern match for v_t0 was refused (detail: its MatchRefusal)
 };
 const char* to_string(Refusal reason);
 
 struct RefusedPoint {
   std::size_t index = 0;  // into the points handed to the fit
   Refusal reason = Refusal::non_finite;
+  std::string detail{};  // more about the reason, e.g. which pattern-matching criterion failed
 };
 
 struct FittedParameter {
@@ -40,6 +42,10 @@ struct FitResult {
   double reference_slope = std::numeric_limits<double>::quiet_NaN();
   double model_at_reference = std::numeric_limits<double>::quiet_NaN();
   double model_at_reference_err = std::numeric_limits<double>::quiet_NaN();
+  // Robust fits (ndt_surface): each used point's final Huber weight (1: inside the
+  // quadratic core, < 1: down-weighted), in the order of `used`. Empty for plain least squares.
+  std::vector<double> robust_weight;
+  std::string loss = "least squares";  // or "huber"
   bool ok = false;    // a value came out (enough points, the solver converged)
   std::string note;   // why not, or what was assumed
 

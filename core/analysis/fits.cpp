@@ -23,7 +23,9 @@ double median(std::vector<double> v) {
 void admit(const std::vector<TransportPoint>& points, double min_h_mm, double mu, FitResult& fit) {
   for (std::size_t i = 0; i < points.size(); ++i) {
     const auto& p = points[i];
-    if (!std::isfinite(p.slope) || !std::isfinite(p.h_mm) || !std::isfinite(p.velocity_mm_s)) {
+    if (!p.refusal.empty()) {
+      fit.refused.push_back({i, Refusal::surface_match_refused, p.refusal});
+    } else if (!std::isfinite(p.slope) || !std::isfinite(p.h_mm) || !std::isfinite(p.velocity_mm_s)) {
       fit.refused.push_back({i, Refusal::non_finite});
     } else if (p.h_mm < min_h_mm || !(p.h_mm > 0.0)) {
       fit.refused.push_back({i, Refusal::too_thin});
@@ -53,9 +55,10 @@ double ndt_velocity(double c, double mu, double v_vib_mm_s, double slope) {
   return c * v_vib_mm_s / (mu * mu) * slope / (1.0 - ratio * ratio);
 }
 
-FitResult fit_ndt_mu_fixed(const std::vector<TransportPoint>& points, double mu,
-                           const NdtFitOptions& options, const std::string& fit_name,
-                           const std::string& parameter_name) {
+namespace {
+
+FitResult mu_fixed(const std::vector<TransportPoint>& points, double mu, const NdtFitOptions& options,
+                   const std::string& fit_name, const std::string& parameter_name, bool robust) {
   FitResult fit;
   fit.name = fit_name;
   fit.parameters = {{parameter_name, nan, nan}};
@@ -71,12 +74,48 @@ FitResult fit_ndt_mu_fixed(const std::vector<TransportPoint>& points, double mu,
     fit.note = "fewer than 2 admitted points";
     return fit;
   }
-  std::vector<double> g, y;
+  std::vector<double> g, y, sigma;
+  bool weighted = true;
   for (auto i : fit.used) {
     g.push_back(ndt_velocity(1.0, mu, options.v_vib_mm_s, points[i].slope));
     y.push_back(points[i].velocity_mm_s);
+    sigma.push_back(points[i].velocity_err_mm_s);
+    weighted = weighted && std::isfinite(sigma.back()) && sigma.back() > 0.0;
   }
-  const CurveFit cf = fit_proportional(g, y, {});
+  if (!weighted) sigma.clear();
+  CurveFit cf;
+  if (robust) {
+    cf = fit_proportional_huber(g, y, sigma, fit.robust_weight);
+    fit.loss = "huber";
+    std::vector<int> groups;
+    for (auto i : fit.used) {
+      if (points[i].group >= 0 && std::find(groups.begin(), groups.end(), points[i].group) == groups.end()) {
+        groups.push_back(points[i].group);
+      }
+    }
+    bool all_grouped = true;
+    for (auto i : fit.used) all_grouped = all_grouped && points[i].group >= 0;
+    if (groups.size() >= 3 && all_grouped) {
+      std::vector<double> estimates;
+      for (int left_out : groups) {
+        std::vector<double> gg, yy, ss, unused;
+        for (std::size_t k = 0; k < fit.used.size(); ++k) {
+          if (points[fit.used[k]].group == left_out) continue;
+          gg.push_back(g[k]), yy.push_back(y[k]);
+          if (!sigma.empty()) ss.push_back(sigma[k]);
+        }
+        if (gg.size() >= 2) estimates.push_back(fit_proportional_huber(gg, yy, ss, unused).parameters[0]);
+      }
+      const double count = static_cast<double>(estimates.size());
+      double mean = 0.0, squares = 0.0;
+      for (double e : estimates) mean += e / count;
+      for (double e : estimates) squares += (e - mean) * (e - mean);
+      const double jackknife = (count - 1.0) / count * squares;
+      if (estimates.size() >= 3 && jackknife > cf.covariance(0, 0)) cf.covariance(0, 0) = jackknife;
+    }
+  } else {
+    cf = fit_proportional(g, y, {});
+  }
   fit.parameters[0].value = cf.parameters[0];
   fit.parameters[0].std_error = std::sqrt(cf.covariance(0, 0));
   fit.chi2_per_dof = cf.chi2 / static_cast<double>(cf.dof);
@@ -84,15 +123,24 @@ FitResult fit_ndt_mu_fixed(const std::vector<TransportPoint>& points, double mu,
   const double g_ref = ndt_velocity(1.0, mu, options.v_vib_mm_s, fit.reference_slope);
   fit.model_at_reference = cf.parameters[0] * g_ref;
   fit.model_at_reference_err = fit.parameters[0].std_error * std::abs(g_ref);
-  fit.ok = cf.converged;
+  fit.ok = cf.converged && std::isfinite(fit.parameters[0].std_error);
   fit.note = "mu fixed";
+  if (robust) fit.note += weighted ? "; weighted by 1/v_err², Huber loss" : "; unweighted (a point lacks v_err), Huber loss";
   return fit;
+}
+
+}  // namespace
+
+FitResult fit_ndt_mu_fixed(const std::vector<TransportPoint>& points, double mu,
+                           const NdtFitOptions& options, const std::string& fit_name,
+                           const std::string& parameter_name) {
+  return mu_fixed(points, mu, options, fit_name, parameter_name, false);
 }
 
 FitResult fit_ndt_surface(const std::vector<TransportPoint>& surface_points, double mu,
                           const NdtFitOptions& options) {
-  FitResult fit = fit_ndt_mu_fixed(surface_points, mu, options, "ndt_surface", "c0");
-  if (fit.ok) fit.note = "mu fixed; its uncertainty is not propagated into c0";
+  FitResult fit = mu_fixed(surface_points, mu, options, "ndt_surface", "c0", true);
+  if (fit.ok) fit.note += "; the uncertainty of mu is not propagated into c0";
   return fit;
 }
 

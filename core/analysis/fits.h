@@ -2,6 +2,7 @@
 // The fits of SPEC §8: the NDT law for v_bar (c, mu free; mu fixed), the same law for the
 // surface velocity (c_0), the fluidised layer h_s/h = a s, and the consistency check.
 #include <limits>
+#include <string>
 #include <vector>
 
 #include "core/analysis/fit_result.h"
@@ -13,6 +14,9 @@ struct TransportPoint {
   double slope = 0.0;
   double h_mm = 0.0;
   double velocity_mm_s = 0.0;
+  double velocity_err_mm_s = std::numeric_limits<double>::quiet_NaN();  // used by ndt_surface
+  std::string refusal{};  // non-empty: refused upstream (a pattern match), with this reason
+  int group = -1;  // points of one group (one analysis radius) share systematic errors; -1: none
 };
 
 struct NdtFitOptions {
@@ -38,7 +42,14 @@ FitResult fit_ndt_mu_fixed(const std::vector<TransportPoint>& points, double mu,
                            const NdtFitOptions& options, const std::string& fit_name = "ndt_bulk_mu_fixed",
                            const std::string& parameter_name = "c");
 
-// The surface law: c0 with mu fixed (SPEC §8, "with mu from the bulk fit").
+// The surface law: c0 with mu fixed (SPEC §8, "with mu from the bulk fit"). Weighted by
+// 1/velocity_err² when every admitted point has a finite positive error (unweighted
+// otherwise), with the Huber loss (fit_proportional_huber), so that one wild surface
+// velocity cannot drag c0; the final weights are in robust_weight. Points carrying an
+// upstream refusal are refused as surface_match_refused. When the used points fall in 3 or
+// more groups, the standard error is the larger of Huber's and the delete-one-group
+// jackknife's ((G-1)/G Σ (c0_(-g) - mean)²), which counts errors shared within a group
+// (a radius whose slope window sees the pile's curvature) once per group, not per point.
 FitResult fit_ndt_surface(const std::vector<TransportPoint>& surface_points, double mu,
                           const NdtFitOptions& options);
 

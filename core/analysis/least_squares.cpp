@@ -1,5 +1,6 @@
 #include "core/analysis/least_squares.h"
 
+#include <algorithm>
 #include <cmath>
 #include <limits>
 #include <stdexcept>
@@ -128,6 +129,70 @@ CurveFit fit_proportional(const std::vector<double>& g, const std::vector<double
   fit.covariance = Eigen::MatrixXd::Constant(1, 1, fit.chi2 / static_cast<double>(fit.dof) / sgg);
   fit.r_squared = r_squared(y, prediction);
   fit.converged = sgg > 0.0;
+  return fit;
+}
+
+CurveFit fit_proportional_huber(const std::vector<double>& g, const std::vector<double>& y,
+                                const std::vector<double>& sigma, std::vector<double>& robust_weight,
+                                double huber_k) {
+  const auto n = g.size();
+  if (n < 2) throw std::invalid_argument("fit_proportional_huber: needs at least two points");
+  const auto median = [](std::vector<double> v) {
+    std::sort(v.begin(), v.end());
+    const std::size_t m = v.size() / 2;
+    return v.size() % 2 == 1 ? v[m] : 0.5 * (v[m - 1] + v[m]);
+  };
+  std::vector<double> x(n), z(n), ratio;
+  for (std::size_t i = 0; i < n; ++i) {
+    const double s = sigma.empty() ? 1.0 : sigma[i];
+    x[i] = g[i] / s, z[i] = y[i] / s;
+    if (g[i] != 0.0) ratio.push_back(y[i] / g[i]);
+  }
+  double a = ratio.empty() ? 0.0 : median(ratio), scale = 0.0;
+  robust_weight.assign(n, 1.0);
+  std::vector<double> u(n);
+  const auto residuals = [&] {
+    std::vector<double> magnitude(n);
+    for (std::size_t i = 0; i < n; ++i) u[i] = z[i] - a * x[i], magnitude[i] = std::abs(u[i]);
+    scale = 1.4826 * median(magnitude);
+  };
+  bool converged = false;
+  for (int iteration = 0; iteration < 200 && !converged; ++iteration) {
+    residuals();
+    double sxz = 0.0, sxx = 0.0;
+    for (std::size_t i = 0; i < n; ++i) {
+      robust_weight[i] = scale > 0.0 && std::abs(u[i]) > huber_k * scale ? huber_k * scale / std::abs(u[i]) : 1.0;
+      sxz += robust_weight[i] * x[i] * z[i];
+      sxx += robust_weight[i] * x[i] * x[i];
+    }
+    if (!(sxx > 0.0)) break;
+    const double next = sxz / sxx;
+    converged = std::abs(next - a) <= 1e-12 * std::max(std::abs(next), 1e-300);
+    a = next;
+  }
+  residuals();
+  CurveFit fit;
+  fit.parameters = Eigen::VectorXd::Constant(1, a);
+  fit.dof = n - 1;
+  double psi2 = 0.0, core = 0.0, sxx = 0.0;
+  std::vector<double> prediction(n);
+  for (std::size_t i = 0; i < n; ++i) {
+    const double t = scale > 0.0 ? u[i] / scale : 0.0;
+    const double psi = std::clamp(t, -huber_k, huber_k);
+    psi2 += psi * psi;
+    core += std::abs(t) <= huber_k ? 1.0 : 0.0;
+    sxx += x[i] * x[i];
+    robust_weight[i] = std::abs(t) > huber_k ? huber_k / std::abs(t) : 1.0;
+    fit.chi2 += u[i] * u[i];
+    prediction[i] = a * g[i];
+  }
+  const double nn = static_cast<double>(n), m = core / nn;
+  const double k_factor = m > 0.0 ? 1.0 + (1.0 - m) / (nn * m) : std::numeric_limits<double>::infinity();
+  const double variance = m > 0.0 ? k_factor * k_factor * scale * scale * (psi2 / (nn - 1.0)) / (m * m) / sxx
+                                  : std::numeric_limits<double>::quiet_NaN();
+  fit.covariance = Eigen::MatrixXd::Constant(1, 1, variance);
+  fit.r_squared = r_squared(y, prediction);
+  fit.converged = converged && sxx > 0.0;
   return fit;
 }
 

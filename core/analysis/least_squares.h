@@ -40,6 +40,17 @@ CurveFit fit_curve(const Model& model, const ParameterMap& to_model, const Eigen
 CurveFit fit_proportional(const std::vector<double>& g, const std::vector<double>& y,
                           const std::vector<double>& sigma);
 
+// y = a g through the origin with the Huber loss (k = huber_k robust standard deviations)
+// by iteratively reweighted least squares, from the median of y/g. The residuals
+// u = (y - a g)/sigma are scaled by s = 1.4826 median |u| each iteration, so sigma sets only
+// the relative weights (empty: all equal). Covariance: Huber's (1981, eq. 7.10)
+// K² s² [Σ ψ(u/s)² / (n - 1)] / [mean ψ'(u/s)]² / Σ (g/sigma)², K = 1 + (1 - m)/(n m),
+// m = mean ψ'. chi2 is Σ u², r_squared unweighted. `robust_weight` gets the final
+// Huber weights min(1, k s / |u|).
+CurveFit fit_proportional_huber(const std::vector<double>& g, const std::vector<double>& y,
+                                const std::vector<double>& sigma, std::vector<double>& robust_weight,
+                                double huber_k = 1.345);
+
 // Goodness of fit of finished predictions (for R² and chi²).
 double r_squared(const std::vector<double>& y, const std::vector<double>& prediction);
 

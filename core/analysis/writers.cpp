@@ -58,11 +58,14 @@ nlohmann::json fit_json(const FitResult& fit, const std::vector<MeasurementRow>&
   nlohmann::json refused = nlohmann::json::array();
   for (const auto& r : fit.refused) {
     nlohmann::json entry{{"index", r.index}, {"reason", to_string(r.reason)}};
+    if (!r.detail.empty()) entry["detail"] = r.detail;
     if (r.index < rows.size()) entry["t_s"] = value(rows[r.index].t_s), entry["r_mm"] = value(rows[r.index].r_mm);
     refused.push_back(entry);
   }
   j["refused"] = refused;
   j["used"] = fit.used;
+  j["loss"] = fit.loss;
+  if (!fit.robust_weight.empty()) j["robust_weight"] = fit.robust_weight;
   j["chi2_per_dof"] = value(fit.chi2_per_dof);
   j["r_squared"] = value(fit.r_squared);
   j["correlation"] = value(fit.correlation);
