@@ -164,6 +164,7 @@ const char* to_string(MatchRefusal reason) {
     case MatchRefusal::inconsistent: return "inconsistent";
     case MatchRefusal::window_clipped: return "window clipped";
     case MatchRefusal::too_few_intervals: return "too few intervals";
+    case MatchRefusal::not_moving: return "not moving";
     case MatchRefusal::against_flux: return "against flux";
     case MatchRefusal::slower_than_bulk: return "slower than v_bar";
   }
@@ -306,6 +307,11 @@ PatternMatch match_surface(const ProfileSeries& series, std::size_t frame, doubl
 
 void judge_against_flux(PatternMatch& match, double q_mm2_s, double v_bar_mm_s) {
   if (match.refusal != MatchRefusal::none || !std::isfinite(match.velocity_mm_s)) return;
+  if (std::abs(match.velocity_mm_s) <= 2.0 * match.velocity_err_mm_s) {
+    match.refusal = MatchRefusal::not_moving;
+    match.velocity_mm_s = nan;
+    return;
+  }
   if (!std::isfinite(q_mm2_s) || q_mm2_s == 0.0) return;
   const double direction = q_mm2_s > 0.0 ? 1.0 : -1.0;
   const double along = direction * match.velocity_mm_s, margin = 2.0 * match.velocity_err_mm_s;

@@ -36,6 +36,7 @@ enum class MatchRefusal {
   window_clipped,     // match: the usable window (inside the disk and the grid, pile at least
                       // min_layer_mm thick, no dropout) is below min_window_fraction of nominal
   too_few_intervals,  // match: fewer than min_intervals intervals kept
+  not_moving,         // match: |velocity| within 2 sigma of zero (a standing pattern looks the same)
   against_flux,       // match: velocity against the measured flux by more than 2 sigma
   slower_than_bulk,   // match: slower than the depth-averaged velocity q/h by more than 2 sigma
 };
@@ -108,7 +109,8 @@ PatternMatch match_surface(const ProfileSeries& series, std::size_t frame, doubl
                            const PatternOptions& options);
 
 // The criteria that need the bulk measurement at the same (r, t): a surface velocity
-// against the flux q, or slower than the depth-averaged v_bar = q / h (the surface is the
+// within 2 velocity_err of zero (no motion resolved: the fixed pattern of the sensor or of
+// a bare disk matches the same way), against the flux q, or slower than the depth-averaged v_bar = q / h (the surface is the
 // fastest layer, SPEC §7.6), each by more than 2 velocity_err, refuses the match (its
 // velocity becomes NaN; matched_velocity_mm_s keeps the value). NaN q or v_bar skip the test.
 void judge_against_flux(PatternMatch& match, double q_mm2_s, double v_bar_mm_s);
