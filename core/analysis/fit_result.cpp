@@ -6,6 +6,7 @@ const char* to_string(Refusal reason) {
   switch (reason) {
     case Refusal::non_finite: return "non-finite";
     case Refusal::too_thin: return "too thin";
+    case Refusal::thin_slope_window: return "slope window reaches thin pile";
     case Refusal::slope_at_or_above_mu: return "s >= mu";
     case Refusal::non_positive_slope: return "s <= 0";
     case Refusal::surface_match_refused: return "surface match refused";

@@ -10,6 +10,10 @@ namespace pileflow::analysis {
 enum class Refusal {
   non_finite,         // a needed value is NaN or infinite
   too_thin,           // h (or the profile) too thin for the model
+  // The slope window holds pile thinner than the same limit (the thinning edge of the pile,
+  // the bare disk): there the least-squares line over r ± 5 mm is steeper than the slope at
+  // r (docs/analysis.md, "Slope windows that reach thin pile").
+  thin_slope_window,
   slope_at_or_above_mu,  // s >= mu: outside the NDT model's domain
   non_positive_slope,    // s <= 0: no downslope direction
   surface_match_refused,  // the pattern match for v_t0 was refused (detail: its MatchRefusal)

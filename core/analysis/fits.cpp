@@ -29,6 +29,8 @@ void admit(const std::vector<TransportPoint>& points, double min_h_mm, double mu
       fit.refused.push_back({i, Refusal::non_finite});
     } else if (p.h_mm < min_h_mm || !(p.h_mm > 0.0)) {
       fit.refused.push_back({i, Refusal::too_thin});
+    } else if (p.slope_window_lowest_h_mm < min_h_mm) {
+      fit.refused.push_back({i, Refusal::thin_slope_window});
     } else if (!(p.slope > 0.0)) {
       fit.refused.push_back({i, Refusal::non_positive_slope});
     } else if (std::isfinite(mu) && p.slope >= mu) {

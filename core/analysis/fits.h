@@ -17,11 +17,15 @@ struct TransportPoint {
   double velocity_err_mm_s = std::numeric_limits<double>::quiet_NaN();  // used by ndt_surface
   std::string refusal{};  // non-empty: refused upstream (a pattern match), with this reason
   int group = -1;  // points of one group (one analysis radius) share systematic errors; -1: none
+  // Lowest h in the window the slope was fitted over; NaN: not known (no test).
+  double slope_window_lowest_h_mm = std::numeric_limits<double>::quiet_NaN();
 };
 
 struct NdtFitOptions {
   double v_vib_mm_s = 0.0;  // A 2 pi f
-  double min_h_mm = 0.0;    // thinner points are refused as "too thin"
+  // Thinner points are refused as "too thin"; points whose slope window holds pile thinner
+  // than this are refused as "slope window reaches thin pile" (docs/analysis.md).
+  double min_h_mm = 0.0;
   // Slope at which the model's value is reported; NaN: the median admitted slope.
   double reference_slope = std::numeric_limits<double>::quiet_NaN();
 };

@@ -37,6 +37,7 @@ std::vector<MeasurementRow> measure_transport(const ProfileSeries& series, const
       row.h_mm = at.h_mm;
       row.slope = at.slope.slope;
       row.slope_window_clipped = at.slope.clipped;
+      row.slope_window_lowest_h_mm = at.slope.lowest_h_mm;
       row.q_mm2_s = at.q_mm2_s;
       row.v_bar_mm_s = at.v_bar_mm_s;
       row.dt_s = series.t_s[b] - series.t_s[a];
@@ -55,7 +56,9 @@ FitSet fit_measurements(std::vector<MeasurementRow>& rows, const FitOptions& opt
     if (at == radii.end()) at = radii.insert(radii.end(), row.r_mm);
     const int group = std::isfinite(row.r_mm) ? static_cast<int>(at - radii.begin()) : -1;
     bulk.push_back({row.slope, row.h_mm, row.v_bar_mm_s});
-    surface.push_back({row.slope, row.h_mm, row.v_t0_mm_s, row.v_t0_err_mm_s, row.v_t0_refusal, group});
+    bulk.back().slope_window_lowest_h_mm = row.slope_window_lowest_h_mm;
+    surface.push_back({row.slope, row.h_mm, row.v_t0_mm_s, row.v_t0_err_mm_s, row.v_t0_refusal, group,
+                       row.slope_window_lowest_h_mm});
     layer.push_back({row.slope, row.h_mm, row.h_s_mm});
   }
   NdtFitOptions ndt;

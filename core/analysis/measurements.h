@@ -27,6 +27,7 @@ struct MeasurementRow {
   double v_bar_pred_mm_s = not_available;  // SPEC §8 consistency check, from the layer fit
   double dt_s = not_available;             // actual flux window between the two frames
   bool slope_window_clipped = false;
+  double slope_window_lowest_h_mm = not_available;  // lowest h in the slope window (SlopeAt)
   std::string v_t0_refusal{};  // why the pattern match gave no v_t0 (laboratory); empty otherwise
 };
 

@@ -9,7 +9,7 @@ SlopeAt slope_at(const ProfileGrid& grid, const std::vector<double>& h, double r
                  double half_window_mm) {
   SlopeAt out;
   const double nan = std::numeric_limits<double>::quiet_NaN();
-  out.gradient = out.slope = nan;
+  out.gradient = out.slope = out.lowest_h_mm = nan;
   if (grid.size == 0 || h.size() < grid.size || !(half_window_mm > 0.0)) return out;
 
   const double lo = r_mm - half_window_mm, hi = r_mm + half_window_mm;
@@ -22,6 +22,7 @@ SlopeAt slope_at(const ProfileGrid& grid, const std::vector<double>& h, double r
     const double r = grid.r(i);
     if (r < lo - 1e-9 * grid.pitch_mm || r > hi + 1e-9 * grid.pitch_mm || !std::isfinite(h[i])) continue;
     const double u = r - r_mm;
+    if (std::isnan(out.lowest_h_mm) || h[i] < out.lowest_h_mm) out.lowest_h_mm = h[i];
     n += 1.0, su += u, sh += h[i], suu += u * u, suh += u * h[i];
   }
   out.points = static_cast<std::size_t>(n);

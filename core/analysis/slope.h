@@ -12,6 +12,9 @@ struct SlopeAt {
   double slope = 0.0;     // |dh/dr|, the s of SPEC §8; NaN when refused
   std::size_t points = 0;  // finite grid points in the window
   bool clipped = false;    // the window ran past the grid and was cut at its end
+  // Lowest finite h in the window (NaN when it holds none): where the window reaches the
+  // thinning edge of the pile or the bare disk, the line is biased (docs/analysis.md).
+  double lowest_h_mm = 0.0;
 };
 
 // The window [r - half_window, r + half_window] is cut at the ends of the grid (clipped =

@@ -94,7 +94,8 @@ nlohmann::json fits_json(const AnalysisResult& result) {
                            {"h_s_mm", value(r.h_s_mm)},
                            {"h_s_err_mm", value(r.h_s_err_mm)},
                            {"flux_window_s", value(r.dt_s)},
-                           {"slope_window_clipped", r.slope_window_clipped}});
+                           {"slope_window_clipped", r.slope_window_clipped},
+                           {"slope_window_lowest_h_mm", value(r.slope_window_lowest_h_mm)}});
   }
   j["consistency"] = consistency;
   return j;
