@@ -164,6 +164,7 @@ const char* to_string(MatchRefusal reason) {
     case MatchRefusal::inconsistent: return "inconsistent";
     case MatchRefusal::window_clipped: return "window clipped";
     case MatchRefusal::too_few_intervals: return "too few intervals";
+    case MatchRefusal::below_pixel: return "displacement below one pixel";
     case MatchRefusal::not_moving: return "not moving";
     case MatchRefusal::against_flux: return "against flux";
     case MatchRefusal::slower_than_bulk: return "slower than v_bar";
@@ -280,7 +281,7 @@ PatternMatch match_surface(const ProfileSeries& series, std::size_t frame, doubl
     }
   }
 
-  double weighted = 0.0, weights = 0.0, sum = 0.0, squares = 0.0, dt_sum = 0.0;
+  double weighted = 0.0, weights = 0.0, sum = 0.0, squares = 0.0, dt_sum = 0.0, longest_dt = 0.0;
   for (auto& m : out.intervals) {
     m.kept = m.refusal == MatchRefusal::none;
     if (!m.kept) continue;
@@ -290,6 +291,7 @@ PatternMatch match_surface(const ProfileSeries& series, std::size_t frame, doubl
     sum += v;
     squares += v * v;
     dt_sum += m.dt_s;
+    longest_dt = std::max(longest_dt, m.dt_s);
     ++out.kept;
   }
   if (out.kept < std::max<std::size_t>(1, options.min_intervals)) {
@@ -302,6 +304,10 @@ PatternMatch match_surface(const ProfileSeries& series, std::size_t frame, doubl
   out.matched_velocity_mm_s = weighted / weights;
   out.velocity_mm_s = out.matched_velocity_mm_s;
   out.velocity_err_mm_s = std::max(spread / std::sqrt(n), 0.1 * grid.pitch_mm / (dt_sum / n));
+  if (std::abs(out.velocity_mm_s) * longest_dt < options.min_displacement_px * grid.pitch_mm) {
+    out.refusal = MatchRefusal::below_pixel;
+    out.velocity_mm_s = nan;
+  }
   return out;
 }
 

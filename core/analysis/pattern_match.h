@@ -36,6 +36,8 @@ enum class MatchRefusal {
   window_clipped,     // match: the usable window (inside the disk and the grid, pile at least
                       // min_layer_mm thick, no dropout) is below min_window_fraction of nominal
   too_few_intervals,  // match: fewer than min_intervals intervals kept
+  below_pixel,        // match: |velocity| x the longest kept Dt_i is under min_displacement_px
+                      // pixels: a shift that small is not told from a standing pattern
   not_moving,         // match: |velocity| within 2 sigma of zero (a standing pattern looks the same)
   against_flux,       // match: velocity against the measured flux by more than 2 sigma
   slower_than_bulk,   // match: slower than the depth-averaged velocity q/h by more than 2 sigma
@@ -62,6 +64,7 @@ struct PatternOptions {
   double consistency_px = 2.0;
   double consistency_fraction = 0.25;
   std::size_t min_intervals = 3;       // kept intervals needed for a velocity
+  double min_displacement_px = 1.0;    // resolved displacement over the longest kept interval
 };
 
 // The study's Dt_0: 0.12, 0.08, 0.04, 0.00 s at r = 5, 15, 25, 35 mm, i.e. 0.14 - 0.004 r,
@@ -86,8 +89,8 @@ struct PatternMatch {
   // Standard error of velocity_mm_s: the spread of the kept intervals' dr_i / Dt_i over
   // sqrt(their number), floored at a tenth of a pixel over the mean Dt.
   double velocity_err_mm_s = std::numeric_limits<double>::quiet_NaN();
-  // The f_cc²-weighted mean before the flux criteria (judge_against_flux); NaN when the
-  // intervals alone refused the match.
+  // The f_cc²-weighted mean before the resolution and flux criteria (below_pixel,
+  // judge_against_flux); NaN when the intervals alone refused the match.
   double matched_velocity_mm_s = std::numeric_limits<double>::quiet_NaN();
   WindowStatus window = WindowStatus::full;
   double half_window_mm = 0.0;  // the half window used
@@ -103,8 +106,10 @@ struct PatternMatch {
 // thinner than min_layer_mm left out), located to a fraction of a pixel by a Gaussian
 // (parabola in log f_cc; a plain parabola where a neighbour is <= 0) through the best
 // integer shift and its neighbours. Each interval is judged (MatchRefusal); the velocity is
-// the mean of the kept dr_i / Dt_i weighted by f_cc², with its standard error. The later
-// frame is the one nearest t + Dt_i, and its actual time difference is used.
+// the mean of the kept dr_i / Dt_i weighted by f_cc², with its standard error, and is
+// refused (below_pixel) when it moves the pattern less than min_displacement_px pixels over
+// the longest kept interval. The later frame is the one nearest t + Dt_i, and its actual
+// time difference is used.
 PatternMatch match_surface(const ProfileSeries& series, std::size_t frame, double r_mm,
                            const PatternOptions& options);
 

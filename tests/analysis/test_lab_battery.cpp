@@ -25,35 +25,40 @@ using testing::LabFileSpec;
 
 constexpr std::uint64_t battery_files = 32;
 
-// Over the battery: c within 5 % and c0 within 20 % of the truth in every file, and
-// |c0 - truth| <= c0_err in about 68 % of the files.
-// Over the battery: c0 within 20 % of the truth in every file, |c0 - truth| <= c0_err in
-// about 68 % of the files, and c within 5 %. For c the rows at r = 35 mm are left out:
-// there, 5 mm from the edge of a pile that thins out over the disk edge, v_bar comes out
-// low and pulls c down by 3 % on average (up to 12 %); docs/analysis.md lists it as open.
+// Over the battery, with the default analysis (radii 5, 15, 25, 35 mm): c within 5 % and c0
+// within 20 % of the truth in every file, and |c0 - truth| <= c0_err in about 68 % of the
+// files. Rows whose slope window reaches pile thinner than two grains (at r = 35 mm the
+// window runs to the disk edge, where the generated pile thins to nothing) are refused by
+// the fits with their reason; the test checks that this is what happened to them.
 TEST(LabBattery, RecoversCAndC0InEveryFileAndItsErrorsCoverTheTruth) {
   std::size_t covered = 0;
+  double worst_c = 0.0, worst_c0 = 0.0;
   for (std::uint64_t index = 0; index < battery_files; ++index) {
     const LabFileSpec spec = battery_spec(index);
     const LabProfiles profiles = generate_lab_file(spec).profiles;
     const LabAnalysis lab = analyze_laboratory(profiles, LabOptions{});
-    LabOptions inner;
-    inner.radii_mm = {5.0, 15.0, 25.0};
-    const FitResult c_inner = analyze_laboratory(profiles, inner).result.fits.ndt_bulk_mu_fixed;
     const auto& c = lab.result.fits.ndt_bulk_mu_fixed;
     const auto& c0 = lab.result.fits.ndt_surface;
-    ASSERT_TRUE(c.ok && c0.ok && c_inner.ok) << index;
+    ASSERT_TRUE(c.ok && c0.ok) << index;
     const double c_error = c.parameters[0].value / spec.c - 1.0, c0_error = c0.parameters[0].value / spec.c0() - 1.0;
-    const double c_inner_error = c_inner.parameters[0].value / spec.c - 1.0;
-    std::printf("[ battery ] file %2llu %-12s noise %.3f c0/c %.2f: c %+.3f (r <= 25: %+.3f), c0 %+.3f (err %.3f), "
-                "c0 points %zu used %zu refused%s\n",
+    std::size_t thin_window = 0;
+    for (const auto& refused : c.refused) {
+      if (refused.reason != Refusal::thin_slope_window) continue;
+      ++thin_window;
+      const auto& row = lab.result.measurements[refused.index];
+      EXPECT_LT(row.slope_window_lowest_h_mm, 2.0 * spec.grain_d_mm) << "file " << index;
+    }
+    std::printf("[ battery ] file %2llu %-12s noise %.3f c0/c %.2f: c %+.3f (%zu used, %zu refused for a thin slope "
+                "window), c0 %+.3f (err %.3f), c0 points %zu used %zu refused%s\n",
                 static_cast<unsigned long long>(index), spec.geometry == Geometry::planar ? "planar" : "axisymmetric",
-                spec.sensor_noise_mm, spec.c0_over_c, c_error, c_inner_error, c0_error,
+                spec.sensor_noise_mm, spec.c0_over_c, c_error, c.used.size(), thin_window, c0_error,
                 c0.parameters[0].std_error / spec.c0(), c0.used.size(), c0.refused.size(), lab.warnings.empty() ? "" : " warned");
-    EXPECT_LT(std::abs(c_inner_error), 0.05) << "file " << index;
+    EXPECT_LT(std::abs(c_error), 0.05) << "file " << index;
     EXPECT_LT(std::abs(c0_error), 0.20) << "file " << index;
+    worst_c = std::max(worst_c, std::abs(c_error)), worst_c0 = std::max(worst_c0, std::abs(c0_error));
     covered += std::abs(c0.parameters[0].value - spec.c0()) <= c0.parameters[0].std_error;
   }
+  std::printf("[ battery ] worst |c error| %.3f, worst |c0 error| %.3f\n", worst_c, worst_c0);
   // One standard error covers the truth with probability 0.68; over 32 files the count is
   // binomial, sd sqrt(32 0.68 0.32) = 2.6, so 21.8 +- 3 sd is 14..29.
   std::printf("[ battery ] c0 within one standard error of the truth in %zu of %llu files\n", covered,
@@ -69,6 +74,7 @@ TEST(LabBattery, RecoversCAndC0InEveryFileAndItsErrorsCoverTheTruth) {
 // is printed beside them (docs/analysis.md quotes all three).
 TEST(LabBattery, MatchCriteriaRefuseUnrelatedFrames) {
   std::size_t rows = 0, true_kept = 0, shuffled_kept = 0, frozen_rows = 0, frozen_kept = 0;
+  std::size_t true_below_pixel = 0, frozen_below_pixel = 0;
   std::size_t shuffled_intervals = 0, shuffled_over_threshold = 0, shuffled_intervals_kept = 0;
   for (std::uint64_t index = 0; index < 16; ++index) {
     LabFileSpec spec = battery_spec(index);
@@ -84,6 +90,7 @@ TEST(LabBattery, MatchCriteriaRefuseUnrelatedFrames) {
     for (const auto& row : lab.result.measurements) {
       ++rows;
       true_kept += std::isfinite(row.v_t0_mm_s);
+      true_below_pixel += row.v_t0_refusal == to_string(MatchRefusal::below_pixel);
       // The first frame stays the row's own; every later frame is a random other one.
       const std::size_t frame = nearest_frame(profiles.series.t_s, row.t_s);
       LabProfiles probe = shuffled;
@@ -102,19 +109,18 @@ TEST(LabBattery, MatchCriteriaRefuseUnrelatedFrames) {
     const LabAnalysis frozen = analyze_laboratory(generate_lab_file(spec).profiles, options);
     for (const auto& row : frozen.result.measurements) {
       ++frozen_rows, frozen_kept += std::isfinite(row.v_t0_mm_s);
+      frozen_below_pixel += row.v_t0_refusal == to_string(MatchRefusal::below_pixel);
     }
   }
-  std::printf("[ measured ] true files: %zu of %zu surface velocities kept\n", true_kept, rows);
+  std::printf("[ measured ] true files: %zu of %zu surface velocities kept (%zu refused as below one pixel)\n",
+              true_kept, rows, true_below_pixel);
   std::printf("[ measured ] shuffled frames: %zu of %zu intervals have f_cc > 0.4, %zu pass every interval criterion; "
               "%zu of %zu surface velocities kept\n", shuffled_over_threshold, shuffled_intervals, shuffled_intervals_kept,
               shuffled_kept, rows);
-  std::printf("[ measured ] texture that does not move: %zu of %zu surface velocities kept\n", frozen_kept, frozen_rows);
+  std::printf("[ measured ] texture that does not move: %zu of %zu surface velocities kept (%zu refused as below one "
+              "pixel)\n", frozen_kept, frozen_rows, frozen_below_pixel);
   EXPECT_LE(100 * shuffled_kept, rows);
-  // The target is 1 % for the standing texture too; measured 10 of 768 (1.3 %), mostly at
-  // r = 5 mm late in the run, where v_bar is a few tenths of a mm/s and a chance match of a
-  // few pixels is neither against the flux nor slower than v_bar. Held at 2 % until a
-  // criterion separates them (docs/analysis.md, open points).
-  EXPECT_LE(50 * frozen_kept, frozen_rows);
+  EXPECT_LE(100 * frozen_kept, frozen_rows);
   EXPECT_GE(2 * true_kept, rows);  // the criteria still keep most true matches
 }
 
