@@ -66,18 +66,23 @@ struct GeneratedFile {
   LabProfiles profiles; // read back from text
 };
 
-inline GeneratedFile generate_lab_file(const LabFileSpec& spec) {
-  const double v_vib = spec.v_vib_mm_s();
+// The noiseless pile behind a file: the continuum NDT model's frames on its 0.1 mm cells.
+inline ndt::Solution relaxed_pile(const LabFileSpec& spec) {
   ndt::Problem problem;
   problem.geometry = spec.geometry;
-  problem.law = {spec.c, spec.mu, v_vib};
+  problem.law = {spec.c, spec.mu, spec.v_vib_mm_s()};
   problem.disk_radius_mm = spec.disk_radius_mm;
   problem.cells = static_cast<std::size_t>(std::lround(spec.disk_radius_mm / 0.1));
   problem.initial = ndt::Cone{spec.cone_slope, spec.disk_radius_mm};
   problem.duration_s = spec.duration_s;
   problem.sample_rate_hz = spec.frame_rate_hz;
   problem.max_time_step_s = 5e-3;
-  const ndt::Solution solution = ndt::solve(problem);
+  return ndt::solve(problem);
+}
+
+inline GeneratedFile generate_lab_file(const LabFileSpec& spec) {
+  const double v_vib = spec.v_vib_mm_s();
+  const ndt::Solution solution = relaxed_pile(spec);
   const ProfileSeries& cells = solution.cell_profiles;
 
   const auto height = [&](std::size_t frame, double r) {  // linear between cell centres, clamped

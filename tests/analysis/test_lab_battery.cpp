@@ -6,14 +6,18 @@
 #include <cmath>
 #include <cstdio>
 #include <cstdlib>
+#include <map>
 #include <numeric>
 #include <random>
 
 #include <gtest/gtest.h>
 
 #include "core/analysis/fits.h"
+#include "core/analysis/flux.h"
 #include "core/analysis/laboratory.h"
+#include "core/analysis/measurements.h"
 #include "core/analysis/profile_ops.h"
+#include "core/ndt/transport_law.h"
 #include "tests/analysis/lab_generator.h"
 
 namespace pileflow::analysis {
@@ -65,6 +69,55 @@ TEST(LabBattery, RecoversCAndC0InEveryFileAndItsErrorsCoverTheTruth) {
               static_cast<unsigned long long>(battery_files));
   EXPECT_GE(covered, 14u);
   EXPECT_LE(covered, 29u);
+}
+
+// Why the r = 35 mm rows are refused, on the noiseless piles behind the battery (the
+// continuum model's own cells, no texture or noise): near the disk edge the profile steepens
+// as the pile thins, so the least-squares line over r +- 5 mm is steeper than the slope at
+// r, and the law's steepness near mu magnifies that in the model's v_bar; the flux itself
+// follows the law there (q/h against the law at the slope at r). At r = 25 mm neither bias
+// is present and the slope window never reaches pile thinner than two grains.
+TEST(LabBattery, SlopeWindowReachingTheThinningEdgeIsTooSteepWhileTheFluxFollowsTheLaw) {
+  struct Sums {
+    double n = 0, slope = 0, model = 0, flux = 0;
+    std::size_t thin = 0;
+  };
+  std::map<double, Sums> at_radius;
+  for (std::uint64_t index = 0; index < battery_files; ++index) {
+    const LabFileSpec spec = battery_spec(index);
+    const ProfileSeries cells = testing::relaxed_pile(spec).cell_profiles;
+    const ndt::TransportLaw law{spec.c, spec.mu, spec.v_vib_mm_s()};
+    for (double t : measurement_times(cells.t_s.front(), cells.t_s.back(), 0.1)) {
+      const std::size_t a = nearest_frame(cells.t_s, t), b = nearest_frame(cells.t_s, t + 0.1);
+      const std::vector<double> mean = mean_profile(cells.h_mm[a], cells.h_mm[b]);
+      for (double r : {25.0, 35.0}) {
+        const TransportAt at = transport_at(cells.grid, cells.h_mm[a], cells.h_mm[b], cells.t_s[b] - cells.t_s[a], r, 5.0);
+        const double local = (value_at(cells.grid, mean, r - 0.1) - value_at(cells.grid, mean, r + 0.1)) / 0.2;
+        Sums& sums = at_radius[r];
+        sums.n += 1.0;
+        sums.slope += at.slope.slope / local;
+        sums.model += law.velocity(at.slope.slope) / law.velocity(local);
+        sums.flux += at.v_bar_mm_s / law.velocity(local);
+        sums.thin += at.slope.lowest_h_mm < 2.0 * spec.grain_d_mm;
+      }
+    }
+  }
+  for (const auto& [r, sums] : at_radius) {
+    std::printf("[ measured ] r = %.0f mm, %.0f rows: LS slope / slope at r %.4f, law(LS slope) / law(slope at r) %.4f, "
+                "q/h / law(slope at r) %.4f; slope window below 2 grains in %zu rows\n",
+                r, sums.n, sums.slope / sums.n, sums.model / sums.n, sums.flux / sums.n, sums.thin);
+  }
+  const Sums& edge = at_radius[35.0];
+  const Sums& inner = at_radius[25.0];
+  // The flux follows the law at both radii (the generator's pile is the law's own).
+  EXPECT_NEAR(edge.flux / edge.n, 1.0, 0.01);
+  EXPECT_NEAR(inner.flux / inner.n, 1.0, 0.01);
+  // At r = 25 mm the line's slope gives the law's v_bar (well inside the 5 %) and
+  // no row is refused; at r = 35 mm it is biased by more than that, and every row is refused.
+  EXPECT_NEAR(inner.model / inner.n, 1.0, 0.01);
+  EXPECT_EQ(inner.thin, 0u);
+  EXPECT_GT(edge.model / edge.n, 1.03);
+  EXPECT_EQ(edge.thin, static_cast<std::size_t>(edge.n));
 }
 
 // Unrelated frames must not give a surface velocity: (a) each row's first frame matched
