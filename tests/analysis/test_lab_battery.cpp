@@ -90,7 +90,7 @@ TEST(LabBattery, SlopeWindowReachingTheThinningEdgeIsTooSteepWhileTheFluxFollows
     for (double t : measurement_times(cells.t_s.front(), cells.t_s.back(), 0.1)) {
       const std::size_t a = nearest_frame(cells.t_s, t), b = nearest_frame(cells.t_s, t + 0.1);
       const std::vector<double> mean = mean_profile(cells.h_mm[a], cells.h_mm[b]);
-      for (double r : {25.0, 35.0}) {
+      for (double r : {5.0, 25.0, 35.0}) {  // r = 5 mm printed for docs/analysis.md, not asserted
         const TransportAt at = transport_at(cells.grid, cells.h_mm[a], cells.h_mm[b], cells.t_s[b] - cells.t_s[a], r, 5.0);
         const double local = (value_at(cells.grid, mean, r - 0.1) - value_at(cells.grid, mean, r + 0.1)) / 0.2;
         Sums& sums = at_radius[r];
