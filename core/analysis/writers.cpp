@@ -58,11 +58,14 @@ nlohmann::json fit_json(const FitResult& fit, const std::vector<MeasurementRow>&
   nlohmann::json refused = nlohmann::json::array();
   for (const auto& r : fit.refused) {
     nlohmann::json entry{{"index", r.index}, {"reason", to_string(r.reason)}};
+    if (!r.detail.empty()) entry["detail"] = r.detail;
     if (r.index < rows.size()) entry["t_s"] = value(rows[r.index].t_s), entry["r_mm"] = value(rows[r.index].r_mm);
     refused.push_back(entry);
   }
   j["refused"] = refused;
   j["used"] = fit.used;
+  j["loss"] = fit.loss;
+  if (!fit.robust_weight.empty()) j["robust_weight"] = fit.robust_weight;
   j["chi2_per_dof"] = value(fit.chi2_per_dof);
   j["r_squared"] = value(fit.r_squared);
   j["correlation"] = value(fit.correlation);
@@ -91,7 +94,8 @@ nlohmann::json fits_json(const AnalysisResult& result) {
                            {"h_s_mm", value(r.h_s_mm)},
                            {"h_s_err_mm", value(r.h_s_err_mm)},
                            {"flux_window_s", value(r.dt_s)},
-                           {"slope_window_clipped", r.slope_window_clipped}});
+                           {"slope_window_clipped", r.slope_window_clipped},
+                           {"slope_window_lowest_h_mm", value(r.slope_window_lowest_h_mm)}});
   }
   j["consistency"] = consistency;
   return j;
