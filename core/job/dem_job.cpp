@@ -23,7 +23,9 @@ using dem::ByteWriter;
 using dem::Vec3;
 using dem::World;
 
-constexpr std::uint32_t kCheckpointMagic = 0x314a4650;  // "PFJ1"
+// "PFJ2" (format 2 adds the stepping time; its world is world format 2). A format 1
+// checkpoint is refused and the job starts over.
+constexpr std::uint32_t kCheckpointMagic = 0x324a4650;
 
 enum class Phase : std::uint8_t { settling, vibrating };
 
@@ -42,6 +44,7 @@ struct JobState {
   double settle_start = 0.0;  // core time settling began
   std::size_t next_action = 0;
   std::uint64_t grain_steps = 0;
+  double stepping_s = 0.0;  // wall time spent in the stepping loop
   std::uint64_t removed_reported = 0;
   DemRecord record;
   std::optional<World> world;
@@ -146,6 +149,7 @@ std::string encode(const JobState& s, const std::string& hash) {
   out.put(s.settle_start);
   out.put(s.next_action);
   out.put(s.grain_steps);
+  out.put(s.stepping_s);
   out.put(s.removed_reported);
   const DemRecord& r = s.record;
   out.put(r.series.grid);
@@ -180,6 +184,7 @@ JobState decode(const std::string& bytes, const std::string& hash, int threads) 
   s.settle_start = in.get<double>();
   s.next_action = in.get<std::size_t>();
   s.grain_steps = in.get<std::uint64_t>();
+  s.stepping_s = in.get<double>();
   s.removed_reported = in.get<std::uint64_t>();
   DemRecord& r = s.record;
   r.series.grid = in.get<analysis::ProfileGrid>();
@@ -274,6 +279,7 @@ class Runner {
     record.removed_volume_mm3 = world.removed().volume * unit_volume;
     record.steps = world.steps();
     record.grain_steps = state_.grain_steps;
+    record.stepping_s = state_.stepping_s;
     record.simulated_s = scale_.time_to_lab(world.time());
     record.state_hash = world.state_hash();
     return record;
@@ -291,7 +297,9 @@ class Runner {
       if (pollable) poll();
       const std::uint64_t before = world.steps();
       const std::size_t grains = world.grains().size();
+      const auto stepping_start = Clock::now();
       world.advance_to(pollable ? std::min(target, world.time() + chunk) : target);
+      state_.stepping_s += std::chrono::duration<double>(Clock::now() - stepping_start).count();
       state_.grain_steps += (world.steps() - before) * grains;
       if (pollable) {
         const double done_s = spec_.ramp_s() + lab_time(world, scale_);

@@ -31,7 +31,8 @@ struct DemRecord {
   std::uint64_t grains_removed = 0;
   double removed_volume_mm3 = 0.0;         // mm^2 (area) in 2D
   std::uint64_t steps = 0;
-  std::uint64_t grain_steps = 0;
+  std::uint64_t grain_steps = 0;           // grains (floor included) times steps, summed
+  double stepping_s = 0.0;                 // wall time in the stepping loop only
   double simulated_s = 0.0;                // settle + ramp + run
   std::string state_hash;
 };

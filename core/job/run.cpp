@@ -83,7 +83,8 @@ Output run_dem_job(const proto::JobSpec& spec, const Hooks& hooks, const RunOpti
   r.set_steps(record.steps);
   r.set_simulated_s(record.simulated_s);
   r.set_wall_s(wall);
-  r.set_grain_steps_per_s(wall > 0 ? static_cast<double>(record.grain_steps) / wall : 0.0);
+  // The stepping loop only: setup (filling the pile), analysis and output excluded.
+  r.set_grain_steps_per_s(record.stepping_s > 0 ? static_cast<double>(record.grain_steps) / record.stepping_s : 0.0);
   r.set_state_hash(record.state_hash);
   RunSummary summary{record.settled, record.settle_time_s, record.removed_volume_mm3, mass_balance(record)};
   fill_outputs(spec, record.series, record.settled_profile_mm, analysis, summary, out);
