@@ -110,6 +110,8 @@ FillReport fill_pile(World& world, const FillSpec& spec, Rng& rng) {
   std::vector<Vec3> shift(n);
   std::vector<std::uint32_t> cell_start(static_cast<std::size_t>(nx * ny * nz) + 1);
   std::vector<std::uint32_t> order(n), cell_of(n);
+  std::vector<Vec3> sorted_x(n);
+  std::vector<double> sorted_d(n);
   FillReport report;
   report.grains = n;
   const int threads = world.threads();
@@ -126,22 +128,31 @@ FillReport fill_pile(World& world, const FillSpec& spec, Rng& rng) {
       std::vector<std::uint32_t> fill(cell_start.begin(), cell_start.end() - 1);
       for (std::size_t i = 0; i < n; ++i) order[fill[cell_of[i]]++] = static_cast<std::uint32_t>(i);
     }
+    // The grains in cell order, so that a grain's neighbours are near it in memory; the
+    // sums run over the same neighbours in the same order as through `order` itself.
+#pragma omp parallel for schedule(static) num_threads(threads) if (world.parallel(n))
+    for (std::size_t k = 0; k < n; ++k) {
+      sorted_x[k] = x[order[k]];
+      sorted_d[k] = diameter[order[k]];
+    }
     double worst = 0.0;
 #pragma omp parallel for schedule(static) num_threads(threads) if (world.parallel(n)) reduction(max : worst)
-    for (std::size_t i = 0; i < n; ++i) {
+    for (std::size_t s = 0; s < n; ++s) {
+      // Grains in cell order too, so that consecutive grains share their neighbourhood.
+      const Vec3 x_i = sorted_x[s];
+      const double d_i = sorted_d[s];
       Vec3 push{};
-      const long cx = coord(x[i].x, -spec.radius, nx);
-      const long cy = planar ? 0 : coord(x[i].y, -spec.radius, ny);
-      const long cz = coord(x[i].z, 0.0, nz);
+      const long cx = coord(x_i.x, -spec.radius, nx);
+      const long cy = planar ? 0 : coord(x_i.y, -spec.radius, ny);
+      const long cz = coord(x_i.z, 0.0, nz);
       for (long kz = std::max(cz - 1, 0L); kz <= std::min(cz + 1, nz - 1); ++kz) {
         for (long ky = std::max(cy - 1, 0L); ky <= std::min(cy + 1, ny - 1); ++ky) {
           for (long kx = std::max(cx - 1, 0L); kx <= std::min(cx + 1, nx - 1); ++kx) {
             const auto c = static_cast<std::size_t>((kz * ny + ky) * nx + kx);
             for (std::uint32_t k = cell_start[c]; k < cell_start[c + 1]; ++k) {
-              const std::uint32_t j = order[k];
-              if (j == i) continue;
-              const Vec3 r = x[i] - x[j];
-              const double reach = 0.5 * (diameter[i] + diameter[j]);
+              if (k == s) continue;
+              const Vec3 r = x_i - sorted_x[k];
+              const double reach = 0.5 * (d_i + sorted_d[k]);
               const double dist2 = dot(r, r);
               if (dist2 >= reach * reach) continue;
               const double dist = std::sqrt(dist2);
@@ -154,7 +165,7 @@ FillReport fill_pile(World& world, const FillSpec& spec, Rng& rng) {
           }
         }
       }
-      shift[i] = push;
+      shift[order[s]] = push;
     }
     report.iterations = iteration + 1;
     report.max_overlap = worst;

@@ -99,7 +99,8 @@ void World::kick_drift_and_measure(double half_dt, double t) {
   const double v_b = config_.floor.velocity(t);
   double max_d2 = 0.0;
   bool finite = true;
-#pragma omp parallel num_threads(threads_) if (parallel(n)) reduction(max : max_d2) reduction(&& : finite)
+  // Threaded like the force stage (by its pair count), so that both use one team.
+#pragma omp parallel num_threads(threads_) if (parallel(contacts_.size())) reduction(max : max_d2) reduction(&& : finite)
   {
     // The grains of this thread's blocks (as in the force stage, so each stays in its cache).
     const auto range = thread_grains(omp_get_thread_num(), omp_get_num_threads());

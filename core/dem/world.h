@@ -93,6 +93,7 @@ class World {
   // Loops over fewer items than this run on one thread: thread start-up and barriers cost
   // more than they save on small scenes. The result is the same either way.
   void set_parallel_minimum(std::size_t items) { parallel_minimum_ = items; }
+  static constexpr std::size_t kDefaultParallelMinimum = 1024;
   bool parallel(std::size_t items) const { return threads_ > 1 && items >= parallel_minimum_; }
 
   Energies energies() const;
@@ -140,7 +141,7 @@ class World {
 
   WorldConfig config_;
   int threads_ = 1;
-  std::size_t parallel_minimum_ = 4096;
+  std::size_t parallel_minimum_ = kDefaultParallelMinimum;
   Grains grains_;
   ContactList contacts_;
   std::vector<Vec3> reference_position_;  // positions at the last rebuild

@@ -10,6 +10,7 @@
 
 #include <nlohmann/json.hpp>
 
+#include "core/dem/world.h"
 #include "core/ndt/problem.h"
 #include "pileflow.pb.h"
 
@@ -53,7 +54,7 @@ struct Hooks {
 
 struct RunOptions {
   int threads = 1;                     // does not change the result (bit for bit)
-  std::size_t parallel_minimum = 4096;  // loops over fewer items run on one thread
+  std::size_t parallel_minimum = dem::World::kDefaultParallelMinimum;  // loops over fewer items run on one thread
   const std::string* resume = nullptr;  // a checkpoint from Hooks::checkpoint
   // The continuum model's initial profile when the spec says ndt_initial = "job:<id>"
   // (the stored settled profile of that job, looked up by the caller).
