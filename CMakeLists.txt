@@ -29,6 +29,11 @@ find_package(GTest REQUIRED)
 find_package(benchmark QUIET)
 
 add_compile_options(-Wall -Wextra -Wpedantic)
+# The test script builds with warnings as errors, so that a new warning fails CI.
+option(PILEFLOW_WERROR "Treat compiler warnings as errors" OFF)
+if(PILEFLOW_WERROR)
+  add_compile_options(-Werror)
+endif()
 
 add_subdirectory(proto)
 add_subdirectory(core)

@@ -179,6 +179,7 @@ struct Measurement {
   std::size_t grains = 0;  // at the start, floor included
   std::size_t grains_end = 0;
   double kinetic = 0.0, rotational = 0.0, mean_height = 0.0;  // free grains, at the end
+  double pairs_per_grain = 0.0, touching_per_grain = 0.0;     // ours, at the end
   std::string state_hash;
   double rate() const { return static_cast<double>(grains) * static_cast<double>(steps) / seconds; }
   double cpu_rate() const { return static_cast<double>(grains) * static_cast<double>(steps) / cpu_seconds; }
@@ -203,6 +204,11 @@ Measurement run_ours(const Snapshot& snap, std::uint64_t steps, int threads) {
   m.seconds = std::chrono::duration<double>(Clock::now() - start).count();
   m.cpu_seconds = process_cpu_seconds() - cpu_start;
   m.rebuilds = world.neighbour_rebuilds() - rebuilds_before;
+  const auto& contacts = world.contacts();
+  std::size_t touching = 0;
+  for (std::size_t p = 0; p < contacts.size(); ++p) touching += contacts.touching[p];
+  m.pairs_per_grain = static_cast<double>(contacts.size()) / static_cast<double>(world.grains().size());
+  m.touching_per_grain = static_cast<double>(touching) / static_cast<double>(world.grains().size());
   const auto e = world.energies();
   m.kinetic = e.kinetic;
   m.rotational = e.rotational;
@@ -486,8 +492,10 @@ int main(int argc, char** argv) {
         std::fflush(stdout);
         Row row{scene.name, snap.position.size(), steps, threads, run_ours(snap, steps, threads), {}};
         if (hash_first.empty()) hash_first = row.ours.state_hash;
-        std::printf("#   ours %.2f s (%.2f CPU s, %.3e grain-steps per CPU s), %llu rebuilds, state hash %s (%s the first run's)\n",
-                    row.ours.seconds, row.ours.cpu_seconds, row.ours.cpu_rate(),
+        std::printf("#   ours %.2f s (%.2f CPU s, %.3e grain-steps per CPU s), %.2f candidate pairs and %.2f touching "
+                    "per grain, %llu rebuilds, state hash %s (%s the first run's)\n",
+                    row.ours.seconds, row.ours.cpu_seconds, row.ours.cpu_rate(), row.ours.pairs_per_grain,
+                    row.ours.touching_per_grain,
                     static_cast<unsigned long long>(row.ours.rebuilds), row.ours.state_hash.c_str(),
                     row.ours.state_hash == hash_first ? "same as" : "DIFFERENT from");
         for (const auto& style : opt.lammps_styles) {

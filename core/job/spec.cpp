@@ -95,7 +95,7 @@ SpecError::SpecError(std::string field, const std::string& value, const std::str
     : std::invalid_argument("invalid " + field + " = " + value + ": allowed " + allowed),
       field_(std::move(field)) {}
 
-std::vector<std::string> preset_names() { return {"small-2d", "small-3d", "paper-2d", "paper-3d"}; }
+std::vector<std::string> preset_names() { return {"small-2d", "demo-2d", "small-3d", "paper-2d", "paper-3d"}; }
 
 proto::JobSpec preset(const std::string& name) {
   proto::JobSpec s = base_spec();
@@ -112,6 +112,15 @@ proto::JobSpec preset(const std::string& name) {
     s.set_disk_radius_mm(10.0);
     s.set_duration_s(1.0);
     s.set_slope_half_window_mm(2.0);
+    return s;
+  }
+  // Half the paper's disk for 1.5 s: the smallest 2D pile whose profiles stay thicker
+  // than 5 d long enough for the velocity-profile fits (c0, a) at the analysis radii;
+  // about 10 s on 2 threads.
+  if (name == "demo-2d") {
+    s.set_disk_radius_mm(20.0);
+    s.set_duration_s(1.5);
+    s.set_slope_half_window_mm(2.5);
     return s;
   }
   if (name == "small-3d") {

@@ -93,7 +93,9 @@ TEST(AnalyzeSimulation, MissingValuesAreNaNNotNumbers) {
   for (const auto& row : result.measurements) {
     EXPECT_TRUE(std::isnan(row.v_t0_mm_s));  // no velocity profile recorded
     EXPECT_TRUE(std::isnan(row.h_s_mm));
-    if (row.r_mm == 45.0) EXPECT_TRUE(std::isnan(row.q_mm2_s) && std::isnan(row.h_mm));
+    if (row.r_mm == 45.0) {
+      EXPECT_TRUE(std::isnan(row.q_mm2_s) && std::isnan(row.h_mm));
+    }
   }
   const std::string csv = measurements_csv(result.measurements);
   EXPECT_NE(csv.find("NaN"), std::string::npos);

@@ -32,7 +32,9 @@ TEST_P(SteepSlope, StaysStableNonNegativeAndMonotone) {
       ASSERT_TRUE(std::isfinite(h[i])) << "frame " << k << " cell " << i;
       ASSERT_GE(h[i], -round_off) << "frame " << k << " cell " << i;
       ASSERT_LE(h[i], top + round_off) << "no cell rises above the initial apex";
-      if (i + 1 < h.size()) ASSERT_LE(h[i + 1], h[i] + round_off) << "frame " << k << " cell " << i;
+      if (i + 1 < h.size()) {
+        ASSERT_LE(h[i + 1], h[i] + round_off) << "frame " << k << " cell " << i;
+      }
     }
     if (k > 0) {
       // Interior slopes are below mu after the first frame. The last half cell, where the
@@ -61,7 +63,9 @@ TEST(SteepSlopeStep, OneStepOfASecondFromTwiceMuIsUnconditionallyStable) {
     ASSERT_TRUE(outcome.has_value());
     for (std::size_t i = 0; i < h.size(); ++i) {
       EXPECT_GE(h[i], -1e-12 * top) << i;
-      if (i + 1 < h.size()) EXPECT_LE(h[i + 1], h[i] + 1e-12 * top) << i;
+      if (i + 1 < h.size()) {
+        EXPECT_LE(h[i + 1], h[i] + 1e-12 * top) << i;
+      }
     }
     EXPECT_NEAR(mesh.volume(h) + outcome->outflow_volume, v0, 1e-13 * v0);
   }
