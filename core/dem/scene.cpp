@@ -2,6 +2,7 @@
 
 #include <cmath>
 #include <cstdio>
+#include <initializer_list>
 #include <numbers>
 #include <stdexcept>
 
@@ -42,6 +43,21 @@ Vec3 vector3(const json& grain, const std::string& key, const std::string& path,
   return out;
 }
 
+// Every key of `object` must be one of `allowed`: a misspelt key would otherwise run with
+// its default without a word.
+void refuse_unknown_keys(const json& object, const std::string& path, std::initializer_list<const char*> allowed) {
+  if (!object.is_object()) refuse(path.empty() ? "scene" : path, object.dump().substr(0, 60), "a JSON object");
+  for (const auto& item : object.items()) {
+    bool known = false;
+    for (const char* key : allowed) known = known || item.key() == key;
+    if (known) continue;
+    std::string names;
+    for (const char* key : allowed) names += std::string(names.empty() ? "" : ", ") + key;
+    throw std::invalid_argument("scene: unknown key " + (path.empty() ? "" : path + ".") + item.key() +
+                                ": allowed keys " + names);
+  }
+}
+
 void append_row(std::string& out, const char* format, auto... values) {
   char buf[512];
   const int n = std::snprintf(buf, sizeof buf, format, values...);
@@ -52,12 +68,15 @@ void append_row(std::string& out, const char* format, auto... values) {
 
 ParsedScene parse_scene(const json& scene, int threads) {
   if (!scene.is_object()) refuse("scene", "not an object", "a JSON object");
+  refuse_unknown_keys(scene, "", {"dimension", "contact", "gravity", "dt_fraction", "max_overlap_fraction",
+                                  "duration", "output_interval", "floor", "removal_radius", "grains"});
   ParsedScene out;
   WorldConfig& config = out.scene.config;
   const double dimension = number(scene, "dimension", "", 3, 2, 3);
   if (dimension != 2 && dimension != 3) refuse("dimension", json(dimension).dump(), "2 or 3");
   config.dimension = static_cast<int>(dimension);
   const json contact = scene.value("contact", json::object());
+  refuse_unknown_keys(contact, "contact", {"k_n", "kt_over_kn", "mu_m", "restitution"});
   const double k_n = number(contact, "k_n", "contact", 1e4, 1.0, 1e9);
   const double kt_ratio = number(contact, "kt_over_kn", "contact", 2.0 / 7.0, 0.0, 1.0);
   const double mu = number(contact, "mu_m", "contact", 0.8, 0.0, 100.0);
@@ -70,9 +89,14 @@ ParsedScene parse_scene(const json& scene, int threads) {
   const double dt_fraction = number(scene, "dt_fraction", "", 20.0, 10.0, 1e7);
   config.dt = derived.collision_time / dt_fraction;
   config.max_overlap_fraction = number(scene, "max_overlap_fraction", "", 0.25, 1e-6, 1.0);
+  // Grains whose centre is below z = 0 farther than this from the z axis are removed, as a
+  // job removes grains that left its disk; without it grains that fall off the floor are
+  // kept and followed for ever.
+  if (scene.contains("removal_radius")) config.removal_radius = number(scene, "removal_radius", "", 0.0, 0.0, 1e7);
   out.scene.duration = number(scene, "duration", "", 1.0, 0.0, 1e7);
   out.scene.output_interval = number(scene, "output_interval", "", 0.01, 1e-9, 1e7);
   const json floor = scene.value("floor", json::object());
+  refuse_unknown_keys(floor, "floor", {"amplitude", "frequency", "ramp"});
   config.floor.amplitude = number(floor, "amplitude", "floor", 0.0, 0.0, 1e3);
   config.floor.angular_frequency = 2.0 * std::numbers::pi * number(floor, "frequency", "floor", 0.0, 0.0, 1e6);
   config.floor.ramp_start = 0.0;
@@ -89,6 +113,7 @@ ParsedScene parse_scene(const json& scene, int threads) {
     const std::string path = "grains[" + std::to_string(k) + "]";
     const json& g = grains[k];
     if (!g.is_object()) refuse(path, g.dump(), "an object");
+    refuse_unknown_keys(g, path, {"x", "v", "w", "d", "floor"});
     const Vec3 x = vector3(g, "x", path, true);
     const Vec3 v = vector3(g, "v", path, false);
     const Vec3 w = vector3(g, "w", path, false);

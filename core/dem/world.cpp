@@ -7,7 +7,7 @@
 
 #include "core/dem/blowup.h"
 #include "core/dem/contact_batch.h"
-#include "core/job/spec.h"
+#include "core/util/hash.h"
 
 namespace pileflow::dem {
 
@@ -84,7 +84,6 @@ void World::place_floor(double t) {
 }
 
 void World::kick_drift_and_measure(double half_dt, double t) {
-  const std::size_t n = grains_.size();
   Vec3* x = grains_.position.data();
   Vec3* v = grains_.velocity.data();
   Vec3* w = grains_.spin.data();
@@ -376,20 +375,20 @@ double World::kinetic_energy_per_free_grain() const {
 }
 
 std::string World::state_hash() const {
-  std::uint64_t h = job::fnv1a64(&steps_, sizeof steps_);
+  std::uint64_t h = util::fnv1a64(&steps_, sizeof steps_);
   const double t = time();
-  h = job::fnv1a64(&t, sizeof t, h);
+  h = util::fnv1a64(&t, sizeof t, h);
   for (std::size_t i = 0; i < grains_.size(); ++i) {
-    h = job::fnv1a64(&grains_.id[i], sizeof(std::uint64_t), h);
-    h = job::fnv1a64(&grains_.position[i], sizeof(Vec3), h);
-    h = job::fnv1a64(&grains_.velocity[i], sizeof(Vec3), h);
-    h = job::fnv1a64(&grains_.spin[i], sizeof(Vec3), h);
+    h = util::fnv1a64(&grains_.id[i], sizeof(std::uint64_t), h);
+    h = util::fnv1a64(&grains_.position[i], sizeof(Vec3), h);
+    h = util::fnv1a64(&grains_.velocity[i], sizeof(Vec3), h);
+    h = util::fnv1a64(&grains_.spin[i], sizeof(Vec3), h);
   }
   for (std::size_t p = 0; p < contacts_.size(); ++p) {
     const Vec3 u = contacts_.history(p);
-    h = job::fnv1a64(&u, sizeof(Vec3), h);
+    h = util::fnv1a64(&u, sizeof(Vec3), h);
   }
-  return job::hex64(h);
+  return util::hex64(h);
 }
 
 }  // namespace pileflow::dem

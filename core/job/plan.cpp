@@ -27,9 +27,10 @@ std::string label_of(const MeasuredFidelity& f) {
   if (f.model == proto::MODEL_NDT) return "ndt " + std::to_string(f.cells) + " cells";
   char kn[16];
   std::snprintf(kn, sizeof kn, "%.0e", f.stiffness_kn);
-  std::string kn_text = kn;  // "1e+04" -> "1e4"
-  const auto plus = kn_text.find("e+0");
-  if (plus != std::string::npos) kn_text.replace(plus, 3, "e");
+  // "1e+04" -> "1e4": the mantissa, then the exponent's digits without sign and zeros.
+  const std::string text = kn;
+  const auto plus = text.find("e+0");
+  const std::string kn_text = plus == std::string::npos ? text : text.substr(0, plus) + "e" + text.substr(plus + 3);
   return "dem dt=t_col/" + short_number(f.dt_fraction) + " kn=" + kn_text;
 }
 

@@ -5,6 +5,7 @@
 #include <string>
 #include <vector>
 
+#include "core/util/hash.h"
 #include "pileflow.pb.h"
 
 namespace pileflow::job {
@@ -45,8 +46,8 @@ std::vector<double> analysis_radii_mm(const proto::JobSpec& spec);
 // A number as people read it back in messages and tables: 9 significant digits.
 std::string format_number(double value);
 
-// FNV-1a 64-bit over bytes; used for spec and state hashes.
-std::uint64_t fnv1a64(const void* data, std::size_t size, std::uint64_t seed = 1469598103934665603ULL);
-std::string hex64(std::uint64_t value);
+// FNV-1a 64-bit over bytes (core/util/hash.h), used for spec and state hashes.
+using util::fnv1a64;
+using util::hex64;
 
 }  // namespace pileflow::job

@@ -73,7 +73,9 @@ TEST_P(ContactBatchTest, PlanarLanesGiveTheBitsOfOnePair) {
     compared += count;
   }
   EXPECT_EQ(compared, kContactBatch * (kContactBatch + 1) / 2);
-  if (GetParam() > 0.0) EXPECT_GT(sliding, 0U);  // both branches of the cap were exercised
+  if (GetParam() > 0.0) {
+    EXPECT_GT(sliding, 0U);  // both branches of the cap were exercised
+  }
 }
 
 TEST_P(ContactBatchTest, SpatialLanesGiveTheBitsOfOnePair) {

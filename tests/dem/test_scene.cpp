@@ -1,0 +1,82 @@
+// Scene files: an unknown key anywhere is refused with its name (a misspelt key, or a
+// contact law this version does not have, must not run with the defaults), and
+// removal_radius removes grains that fall off the floor as a job removes them at its disk.
+#include <gtest/gtest.h>
+
+#include <string>
+
+#include <nlohmann/json.hpp>
+
+#include "core/dem/scene.h"
+
+namespace pileflow::dem {
+namespace {
+
+using nlohmann::json;
+
+json falling_grain_scene() {
+  // One free grain beside a two-grain floor, falling past its edge under gravity.
+  return json::parse(R"({"dimension": 3, "gravity": 1.0, "duration": 3.0, "output_interval": 1.0,
+                         "grains": [{"x": [3, 0, 0.5], "d": 1.0},
+                                    {"x": [0, 0, -0.5], "d": 1.0, "floor": true},
+                                    {"x": [1, 0, -0.5], "d": 1.0, "floor": true}]})");
+}
+
+std::string refusal(const json& scene) {
+  try {
+    parse_scene(scene, 1);
+  } catch (const std::invalid_argument& e) {
+    return e.what();
+  }
+  return "";
+}
+
+TEST(Scene, UnknownKeysAreRefusedByName) {
+  json top = falling_grain_scene();
+  top["durration"] = 1.0;
+  EXPECT_NE(refusal(top).find("unknown key durration"), std::string::npos) << refusal(top);
+
+  json contact = falling_grain_scene();
+  contact["contact"] = {{"law", "hertz_mindlin"}, {"youngs_modulus", 1e6}};
+  const std::string message = refusal(contact);
+  EXPECT_NE(message.find("unknown key contact.law"), std::string::npos) << message;
+  EXPECT_NE(message.find("k_n"), std::string::npos) << "the allowed keys are listed: " << message;
+
+  json grain = falling_grain_scene();
+  grain["grains"][0]["velocity"] = json::array({0, 0, 1});
+  EXPECT_NE(refusal(grain).find("unknown key grains[0].velocity"), std::string::npos) << refusal(grain);
+
+  json floor = falling_grain_scene();
+  floor["floor"] = {{"amplitude", 0.1}, {"frequncy", 1.0}};
+  EXPECT_NE(refusal(floor).find("unknown key floor.frequncy"), std::string::npos) << refusal(floor);
+
+  EXPECT_EQ(refusal(falling_grain_scene()), "");
+}
+
+TEST(Scene, RemovalRadiusRemovesGrainsThatFellOffTheFloor) {
+  // Free fall from z = 0.5 past the floor's edge: below z = 0 after t = 1 (z = 0.5 - t²/2),
+  // 4 d below it at t = 3. With removal_radius 2 the grain (at r = 3) is removed;
+  // without it, it is still there at the end.
+  const SceneOutput kept = run_scene(falling_grain_scene(), 1);
+  EXPECT_EQ(kept.grains, 3U);
+  json removing = falling_grain_scene();
+  removing["removal_radius"] = 2.0;
+  ParsedScene parsed = parse_scene(removing, 1);
+  parsed.world->prepare();
+  parsed.world->advance_to(3.0);
+  parsed.world->request_rebuild();
+  parsed.world->step();
+  EXPECT_EQ(parsed.world->removed().count, 1U);
+  EXPECT_EQ(parsed.world->free_grain_count(), 0U);
+
+  ParsedScene keeping = parse_scene(falling_grain_scene(), 1);
+  keeping.world->prepare();
+  keeping.world->advance_to(3.0);
+  keeping.world->request_rebuild();
+  keeping.world->step();
+  EXPECT_EQ(keeping.world->removed().count, 0U);
+  EXPECT_EQ(keeping.world->free_grain_count(), 1U);
+}
+
+}  // namespace
+}  // namespace pileflow::dem
