@@ -115,6 +115,12 @@ std::string event_line(const proto::Event& event) {
   return line.str();
 }
 
+std::string preset_help() {
+  std::string names;
+  for (const auto& name : job::preset_names()) names += std::string(names.empty() ? "" : ", ") + name;
+  return "preset: " + names;
+}
+
 proto::JobSpec spec_from_options(const std::string& preset, const std::string& spec_file,
                                  const std::vector<std::string>& assignments) {
   if (preset.empty() && spec_file.empty()) {

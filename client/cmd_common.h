@@ -40,6 +40,9 @@ std::string event_line(const proto::Event& event);
 std::string spec_json(const proto::JobSpec& spec);
 
 // A spec from --preset and/or --spec FILE (JSON JobSpec), then the --set assignments.
+// "preset: small-2d, demo-2d, ..." for --preset's help, from the list of presets.
+std::string preset_help();
+
 proto::JobSpec spec_from_options(const std::string& preset, const std::string& spec_file,
                                  const std::vector<std::string>& assignments);
 

@@ -8,6 +8,7 @@
 
 #include <nlohmann/json.hpp>
 
+#include "client/cmd_common.h"
 #include "client/command.h"
 #include "core/job/plan.h"
 #include "core/job/spec.h"
@@ -116,7 +117,7 @@ const RegisterCommand kPlan([](CLI::App& app, int& exit_code) {
   auto args = std::make_shared<PlanArgs>();
   CLI::App* cmd = app.add_subcommand("plan", "estimated wall time and error of each fidelity for a job, "
                                              "and the cheapest that meets a tolerance");
-  cmd->add_option("--preset", args->preset, "preset: small-2d, small-3d, paper-2d, paper-3d")->required();
+  cmd->add_option("--preset", args->preset, preset_help())->required();
   cmd->add_option("--set", args->assignments, "override a JobSpec field: key=value (laboratory units)");
   cmd->add_option("--tolerance", args->tolerance, "largest acceptable relative error")->capture_default_str();
   cmd->add_option("--quantity", args->quantity,

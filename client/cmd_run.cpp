@@ -13,6 +13,7 @@
 #include <google/protobuf/util/json_util.h>
 
 #include "client/calibration.h"
+#include "client/cmd_common.h"
 #include "client/command.h"
 #include "client/progress_bar.h"
 #include "core/dem/blowup.h"
@@ -175,7 +176,7 @@ int run_job_command(const RunArgs& args) {
 const RegisterCommand kRun([](CLI::App& app, int& exit_code) {
   auto args = std::make_shared<RunArgs>();
   CLI::App* cmd = app.add_subcommand("run", "run one job (or a scene) in this process, without a daemon");
-  cmd->add_option("--preset", args->preset, "preset: small-2d, small-3d, paper-2d, paper-3d");
+  cmd->add_option("--preset", args->preset, preset_help());
   cmd->add_option("--spec", args->spec_file, "a JobSpec as JSON (instead of a preset)");
   cmd->add_option("--set", args->assignments, "override a JobSpec field: key=value (laboratory units)");
   cmd->add_option("--scene", args->scene, "run an explicit scene file (core units) instead of a job");

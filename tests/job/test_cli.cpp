@@ -48,4 +48,20 @@ TEST(Cli, RefusedValuesNameFieldValueAndRange) {
   EXPECT_NE(bad_preset.out.find("small-2d"), std::string::npos) << bad_preset.out;
 }
 
+// Our own formats refuse a key they do not know, naming it: a JobSpec file and a scene.
+TEST(Cli, UnknownKeysInSpecAndSceneFilesAreRefusedByName) {
+  const fs::path dir = fs::temp_directory_path() / ("pileflow_cli_keys_" + std::to_string(::getpid()));
+  fs::create_directories(dir);
+  std::ofstream(dir / "spec.json") << R"({"dimension": 2, "diskRadiusMm": 10, "durration_s": 1})";
+  const Ran spec = shell(kBinary + " run --spec " + (dir / "spec.json").string() + " --json");
+  EXPECT_NE(spec.status, 0);
+  EXPECT_NE(spec.out.find("durration_s"), std::string::npos) << spec.out;
+  std::ofstream(dir / "scene.json") << R"({"dimension": 3, "contact": {"law": "hertz_mindlin", "youngs_modulus": 1e6},
+    "grains": [{"x": [0, 0, 1.2], "d": 1.0}]})";
+  const Ran scene = shell(kBinary + " run --scene " + (dir / "scene.json").string() + " --json");
+  EXPECT_NE(scene.status, 0);
+  EXPECT_NE(scene.out.find("contact.law"), std::string::npos) << scene.out;
+  fs::remove_all(dir);
+}
+
 }  // namespace
