@@ -53,17 +53,19 @@ struct Grains {
   }
 
   // Reorders every array: new index k holds old index order[k]. order may be shorter than
-  // size() (the grains it omits are removed).
-  void reorder(const std::vector<std::uint32_t>& order) {
-    each_array(*this, [&](auto& v) { permute(v, order); });
+  // size() (the grains it omits are removed). `threads` gather in parallel (a copy each:
+  // the result does not depend on it).
+  void reorder(const std::vector<std::uint32_t>& order, int threads = 1) {
+    each_array(*this, [&](auto& v) { permute(v, order, threads); });
   }
 
  private:
   template <class T>
-  static void permute(std::vector<T>& v, const std::vector<std::uint32_t>& order) {
-    std::vector<T> out;
-    out.reserve(order.size());
-    for (auto k : order) out.push_back(v[k]);
+  static void permute(std::vector<T>& v, const std::vector<std::uint32_t>& order, int threads) {
+    std::vector<T> out(order.size());
+    const std::size_t n = order.size();
+#pragma omp parallel for schedule(static) num_threads(threads) if (threads > 1)
+    for (std::size_t k = 0; k < n; ++k) out[k] = v[order[k]];
     v.swap(out);
   }
 };

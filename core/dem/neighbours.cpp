@@ -16,9 +16,6 @@ struct HistoryEntry {
   Vec3 spring;              // oriented as (low - high)
 };
 
-bool key_less(const HistoryEntry& a, const HistoryEntry& b) {
-  return a.low != b.low ? a.low < b.low : a.high < b.high;
-}
 
 }  // namespace
 
@@ -26,15 +23,23 @@ void World::rebuild_neighbours() {
   ++rebuilds_;
   rebuild_requested_ = false;
 
-  // Contact histories in id form, before indices change.
-  std::vector<HistoryEntry> history;
+  // Contact histories in id form, before indices change, grouped by their low id
+  // (counting sort; within a group in list order): the ones whose low id is a are
+  // [history_begin[a], history_begin[a + 1]), a few at most.
+  std::vector<std::uint32_t> history_begin(next_id_ + 2, 0);
   for (std::size_t p = 0; p < contacts_.size(); ++p) {
-    const Vec3 u = contacts_.history(p);
-    if (u.x == 0.0 && u.y == 0.0 && u.z == 0.0) continue;
+    if (!contacts_.touching[p]) continue;
     const std::uint64_t a = grains_.id[contacts_.first[p]], b = grains_.id[contacts_.second[p]];
-    history.push_back(a < b ? HistoryEntry{a, b, u} : HistoryEntry{b, a, -u});
+    ++history_begin[std::min(a, b) + 2];
   }
-  std::sort(history.begin(), history.end(), key_less);
+  for (std::size_t k = 0; k + 2 < history_begin.size(); ++k) history_begin[k + 2] += history_begin[k + 1];
+  std::vector<HistoryEntry> history(history_begin.back());
+  for (std::size_t p = 0; p < contacts_.size(); ++p) {
+    if (!contacts_.touching[p]) continue;
+    const std::uint64_t a = grains_.id[contacts_.first[p]], b = grains_.id[contacts_.second[p]];
+    const Vec3& u = contacts_.spring[p];
+    history[history_begin[std::min(a, b) + 1]++] = a < b ? HistoryEntry{a, b, u} : HistoryEntry{b, a, -u};
+  }
   // The old list is not needed past this point: free it before the new one is built, so
   // that the two are never held at once (the rebuild's peak memory).
   contacts_ = ContactList{};
@@ -121,7 +126,7 @@ void World::rebuild_neighbours() {
     }
   }
   std::vector<std::uint32_t>().swap(grain_cell);
-  grains_.reorder(order);
+  grains_.reorder(order, parallel(n_all) ? threads_ : 1);
   std::vector<std::uint32_t>().swap(order);
   const std::size_t n = grains_.size();
 
@@ -181,12 +186,9 @@ void World::rebuild_neighbours() {
   next.spring.assign(pairs, Vec3{});
   next.touching.assign(pairs, 0);
 
-  // History transfer by id: the entries are sorted by (low, high), so the ones whose low
-  // id is a are the range [history_begin[a], history_begin[a + 1]), a few at most.
+  // History transfer by id (each new pair on its own).
   if (!history.empty()) {
-    std::vector<std::uint32_t> history_begin(next_id_ + 1, 0);
-    for (const auto& h : history) ++history_begin[h.low + 1];
-    for (std::size_t k = 0; k < next_id_; ++k) history_begin[k + 1] += history_begin[k];
+#pragma omp parallel for schedule(static) num_threads(threads_) if (parallel(pairs))
     for (std::size_t p = 0; p < pairs; ++p) {
       const std::uint64_t a = grains_.id[next.first[p]], b = grains_.id[next.second[p]];
       const std::uint64_t low = std::min(a, b), high = std::max(a, b);
@@ -200,6 +202,7 @@ void World::rebuild_neighbours() {
     }
   }
   std::vector<HistoryEntry>().swap(history);
+  std::vector<std::uint32_t>().swap(history_begin);
 
   // Each grain's pairs, and the blocks (one slab of cells along x each).
   next.pair_begin.assign(n + 1, 0);
