@@ -12,13 +12,6 @@ namespace {
 
 constexpr double nan = std::numeric_limits<double>::quiet_NaN();
 
-double median(std::vector<double> v) {
-  if (v.empty()) return nan;
-  std::sort(v.begin(), v.end());
-  const std::size_t m = v.size() / 2;
-  return v.size() % 2 == 1 ? v[m] : 0.5 * (v[m - 1] + v[m]);
-}
-
 // Sorts points into used and refused; mu = NaN skips the s >= mu test.
 void admit(const std::vector<TransportPoint>& points, double min_h_mm, double mu, FitResult& fit) {
   for (std::size_t i = 0; i < points.size(); ++i) {

@@ -137,11 +137,6 @@ CurveFit fit_proportional_huber(const std::vector<double>& g, const std::vector<
                                 double huber_k) {
   const auto n = g.size();
   if (n < 2) throw std::invalid_argument("fit_proportional_huber: needs at least two points");
-  const auto median = [](std::vector<double> v) {
-    std::sort(v.begin(), v.end());
-    const std::size_t m = v.size() / 2;
-    return v.size() % 2 == 1 ? v[m] : 0.5 * (v[m - 1] + v[m]);
-  };
   std::vector<double> x(n), z(n), ratio;
   for (std::size_t i = 0; i < n; ++i) {
     const double s = sigma.empty() ? 1.0 : sigma[i];
@@ -194,6 +189,13 @@ CurveFit fit_proportional_huber(const std::vector<double>& g, const std::vector<
   fit.r_squared = r_squared(y, prediction);
   fit.converged = converged && sxx > 0.0;
   return fit;
+}
+
+double median(std::vector<double> values) {
+  if (values.empty()) return std::numeric_limits<double>::quiet_NaN();
+  std::sort(values.begin(), values.end());
+  const std::size_t m = values.size() / 2;
+  return values.size() % 2 == 1 ? values[m] : 0.5 * (values[m - 1] + values[m]);
 }
 
 }  // namespace pileflow::analysis

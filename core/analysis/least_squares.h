@@ -54,4 +54,7 @@ CurveFit fit_proportional_huber(const std::vector<double>& g, const std::vector<
 // Goodness of fit of finished predictions (for R² and chi²).
 double r_squared(const std::vector<double>& y, const std::vector<double>& prediction);
 
+// The median (the mean of the two middle values for an even count); NaN when empty.
+double median(std::vector<double> values);
+
 }  // namespace pileflow::analysis

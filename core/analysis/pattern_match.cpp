@@ -6,6 +6,7 @@
 
 #include <Eigen/Dense>
 
+#include "core/analysis/least_squares.h"
 #include "core/analysis/profile_ops.h"
 
 namespace pileflow::analysis {
@@ -268,10 +269,7 @@ PatternMatch match_surface(const ProfileSeries& series, std::size_t frame, doubl
     if (m.refusal == MatchRefusal::none) velocities.push_back(m.shift_mm / m.dt_s);
   }
   if (!velocities.empty()) {
-    std::vector<double> sorted = velocities;
-    std::sort(sorted.begin(), sorted.end());
-    const std::size_t n = sorted.size();
-    const double median_velocity = n % 2 == 1 ? sorted[n / 2] : 0.5 * (sorted[n / 2 - 1] + sorted[n / 2]);
+    const double median_velocity = median(velocities);
     for (auto& m : out.intervals) {
       if (m.refusal != MatchRefusal::none) continue;
       const double expected = median_velocity * m.dt_s;
