@@ -59,21 +59,22 @@ TEST(Scene, RemovalRadiusRemovesGrainsThatFellOffTheFloor) {
   // without it, it is still there at the end.
   const SceneOutput kept = run_scene(falling_grain_scene(), 1);
   EXPECT_EQ(kept.grains, 3U);
+  // The world after the fall and one rebuild (where removals happen).
+  const auto after_fall = [](const json& scene) {
+    ParsedScene parsed = parse_scene(scene, 1);
+    parsed.world->prepare();
+    parsed.world->advance_to(3.0);
+    parsed.world->request_rebuild();
+    parsed.world->step();
+    return parsed;
+  };
   json removing = falling_grain_scene();
   removing["removal_radius"] = 2.0;
-  ParsedScene parsed = parse_scene(removing, 1);
-  parsed.world->prepare();
-  parsed.world->advance_to(3.0);
-  parsed.world->request_rebuild();
-  parsed.world->step();
-  EXPECT_EQ(parsed.world->removed().count, 1U);
-  EXPECT_EQ(parsed.world->free_grain_count(), 0U);
+  const ParsedScene removed = after_fall(removing);
+  EXPECT_EQ(removed.world->removed().count, 1U);
+  EXPECT_EQ(removed.world->free_grain_count(), 0U);
 
-  ParsedScene keeping = parse_scene(falling_grain_scene(), 1);
-  keeping.world->prepare();
-  keeping.world->advance_to(3.0);
-  keeping.world->request_rebuild();
-  keeping.world->step();
+  const ParsedScene keeping = after_fall(falling_grain_scene());
   EXPECT_EQ(keeping.world->removed().count, 0U);
   EXPECT_EQ(keeping.world->free_grain_count(), 1U);
 }
