@@ -101,11 +101,10 @@ double amplitude_core() { return 0.04 / kDiameterMm; }
 double angular_frequency_core() { return 2.0 * kPi * 200.0 * time_unit_s(); }
 
 WorldConfig scene_config(int dimension, double radius) {
-  const auto contact = pileflow::dem::derive_contact_law(1e4, 2.0 / 7.0, 0.8, 0.8);
   WorldConfig config;
   config.dimension = dimension;
-  config.law = contact.law;
-  config.dt = contact.collision_time / 20.0;
+  config.law = pileflow::dem::derive_contact_law({});  // the linear law at its defaults (SPEC §3)
+  config.dt = pileflow::dem::collision_time(config.law) / 20.0;
   config.gravity = 1.0;
   config.removal_radius = radius;
   return config;  // floor still, default skin
@@ -304,16 +303,17 @@ void write_lammps_input(const Snapshot& snap, std::uint64_t steps, const std::st
   in << "read_data scene.data\n";
   in << "neighbor " << num(skin) << " bin\n";
   in << "neigh_modify delay 0 every 1 check yes exclude type 2 2\n";
+  const auto& law = std::get<pileflow::dem::LinearLaw>(c.law);  // the comparison runs the linear law
   if (style == "hooke/history") {
     // gamma_n: m_eff gamma_n = eta_n for two largest grains (m_eff = m/2 = 0.5).
-    in << "pair_style gran/hooke/history " << num(c.law.normal_stiffness) << ' ' << num(c.law.tangential_stiffness)
-       << ' ' << num(c.law.normal_damping / 0.5) << " 0.0 " << num(c.law.friction) << " 0\n";
+    in << "pair_style gran/hooke/history " << num(law.normal_stiffness) << ' ' << num(law.tangential_stiffness)
+       << ' ' << num(law.normal_damping / 0.5) << " 0.0 " << num(law.friction) << " 0\n";
     in << "pair_coeff * *\n";
   } else {
     in << "pair_style granular\n";
-    in << "pair_coeff * * hooke " << num(c.law.normal_stiffness) << ' ' << num(c.law.normal_damping)
-       << " damping velocity tangential linear_history " << num(c.law.tangential_stiffness) << " 0.0 "
-       << num(c.law.friction) << "\n";
+    in << "pair_coeff * * hooke " << num(law.normal_stiffness) << ' ' << num(law.normal_damping)
+       << " damping velocity tangential linear_history " << num(law.tangential_stiffness) << " 0.0 "
+       << num(law.friction) << "\n";
   }
   in << "group free type 1\ngroup floor type 2\n";
   in << "fix integrate free nve/sphere" << (dim == 2 ? " disc" : "") << "\n";

@@ -11,6 +11,7 @@
 //   build-bench/bench_memory [--radius R] [--steps N] [--threads N]
 #include <algorithm>
 #include <chrono>
+#include <limits>
 #include <cstdio>
 #include <fstream>
 #include <string>
@@ -63,15 +64,15 @@ int main(int argc, char** argv) {
   const auto t0 = Clock::now();
   const long baseline = status_kib("VmRSS");
 
-  const auto contact = pileflow::dem::derive_contact_law(spec.stiffness_kn(), spec.kt_over_kn(), spec.friction_mu(),
-                                                         spec.restitution());
   pileflow::dem::WorldConfig config;
   config.dimension = 3;
-  config.law = contact.law;
-  config.dt = contact.collision_time / spec.dt_fraction();
+  config.law = pileflow::dem::derive_contact_law(pileflow::job::contact_parameters(spec));
+  config.dt = pileflow::dem::collision_time(config.law) / spec.dt_fraction();
   config.removal_radius = radius;
-  const double amplitude = spec.amplitude_mm() / spec.grain_diameter_mm();
-  config.skin = 0.3 + 2.0 * amplitude;  // as a job's world
+  // As a job's world while it settles: the floor's amplitude is known (floor pairs get its
+  // excursion in their skin) and the vibration has not started.
+  config.floor.amplitude = spec.amplitude_mm() / spec.grain_diameter_mm();
+  config.floor.ramp_start = std::numeric_limits<double>::infinity();
   World world(config, threads);
   pileflow::dem::build_floor(world, radius);
   pileflow::dem::Rng rng(spec.seed());

@@ -1,23 +1,98 @@
 #include "core/dem/contact_law.h"
 
-#include <numbers>
+#include <cmath>
+#include <cstdio>
 
 namespace pileflow::dem {
+namespace {
 
-DerivedContact derive_contact_law(double normal_stiffness, double kt_over_kn, double friction,
-                                  double restitution) {
-  constexpr double mass = 1.0;  // largest grain; the pair's reduced mass is mass / 2
-  const double pi = std::numbers::pi;
-  const double log_e = std::log(restitution);
-  DerivedContact out;
-  out.law.normal_stiffness = normal_stiffness;
-  out.law.tangential_stiffness = kt_over_kn * normal_stiffness;
-  out.law.friction = friction;
-  out.law.normal_damping =
-      -log_e * std::sqrt(2.0 * mass * normal_stiffness) / std::sqrt(pi * pi + log_e * log_e);
-  const double eta = out.law.normal_damping;
-  out.collision_time = pi / std::sqrt(2.0 * normal_stiffness / mass - eta * eta / (mass * mass));
+template <class... Laws>
+constexpr std::array<LawInfo, sizeof...(Laws)> registry(LawList<Laws...>) {
+  return {LawInfo{Laws::kId, Laws::kName, Laws::kParameters}...};
+}
+constexpr auto kLaws = registry(ContactLawList{});
+
+std::string number_text(double x) {
+  char buf[32];
+  std::snprintf(buf, sizeof buf, "%.9g", x);
+  return buf;
+}
+
+template <class... Laws>
+std::optional<ContactError> law_check(const ContactParameters& p, bool scene_keys, LawList<Laws...>) {
+  std::optional<ContactError> out;
+  ((p.law == Laws::kId && !out ? (void)(out = Laws::check(p, scene_keys)) : (void)0), ...);
   return out;
+}
+
+template <class... Laws>
+ContactLaw derive(const ContactParameters& p, LawList<Laws...>) {
+  ContactLaw out;
+  ((p.law == Laws::kId ? (void)(out = Laws::derive(p)) : (void)0), ...);
+  return out;
+}
+
+}  // namespace
+
+std::span<const LawInfo> all_laws() { return kLaws; }
+
+const LawInfo& law_info(proto::ContactLaw id) {
+  for (const LawInfo& info : kLaws) {
+    if (info.id == id) return info;
+  }
+  return kLaws.front();  // not reached: validate_contact refuses unknown ids
+}
+
+const LawInfo& law_info(const ContactLaw& law) {
+  return std::visit([](const auto& l) -> const LawInfo& { return law_info(std::decay_t<decltype(l)>::kId); }, law);
+}
+
+std::string law_names() {
+  std::string names;
+  for (const LawInfo& info : kLaws) names += (names.empty() ? "" : ", ") + std::string(info.name);
+  return names;
+}
+
+std::optional<proto::ContactLaw> law_by_name(std::string_view name) {
+  for (const LawInfo& info : kLaws) {
+    if (info.name == name) return info.id;
+  }
+  return std::nullopt;
+}
+
+std::optional<ContactError> validate_contact(const ContactParameters& p, bool scene_keys) {
+  const LawInfo* info = nullptr;
+  for (const LawInfo& candidate : kLaws) {
+    if (candidate.id == p.law) info = &candidate;
+  }
+  if (info == nullptr) {
+    return ContactError{scene_keys ? "contact.law" : "contact_law", std::to_string(static_cast<int>(p.law)),
+                        "one of " + law_names()};
+  }
+  for (const ContactParameter* rule : info->parameters) {
+    const double v = p.*(rule->member);
+    const bool ok = std::isfinite(v) && (rule->lo_open ? v > rule->lo : v >= rule->lo) &&
+                    (rule->hi_open ? v < rule->hi : v <= rule->hi);
+    if (!ok) {
+      return ContactError{scene_keys ? std::string("contact.") + rule->scene_key : std::string(rule->spec_field),
+                          number_text(v),
+                          std::string(rule->lo_open ? "(" : "[") + number_text(rule->lo) + ", " +
+                              number_text(rule->hi) + (rule->hi_open ? ")" : "]")};
+    }
+  }
+  auto extra = law_check(p, scene_keys, ContactLawList{});
+  if (extra && scene_keys) extra->field = "contact." + extra->field;
+  return extra;
+}
+
+ContactLaw derive_contact_law(const ContactParameters& p) { return derive(p, ContactLawList{}); }
+
+double collision_time(const ContactLaw& law) {
+  return std::visit([](const auto& l) { return l.collision_time; }, law);
+}
+
+double friction(const ContactLaw& law) {
+  return std::visit([](const auto& l) { return l.friction; }, law);
 }
 
 }  // namespace pileflow::dem

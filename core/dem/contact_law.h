@@ -1,29 +1,67 @@
 #pragma once
-// The contact law of SPEC §3: linear spring-dashpot normal force (not clipped at zero)
-// and a tangential spring with per-contact history, projected into the tangent plane and
-// capped by Coulomb friction. A stateless function of an explicit geometry; the only
-// state is the spring displacement the caller keeps for the life of the contact.
-#include "core/dem/vec3.h"
+// The contact laws and their registry. A law is a type that owns, in core units (m, d, g):
+//  - its constants, derived once from the parameters a user chooses (derive),
+//  - the force of one pair, written over a number type T that is one double or a SIMD
+//    vector of them (respond: the normal force and the tangential stiffness; the
+//    tangential history, its projection and the Coulomb cap are shared by all laws,
+//    core/dem/contact_batch.h),
+//  - the constants a pair needs beyond the law's own (pair_constants: none for the linear
+//    law, the reduced radius and damping for Hertz-Mindlin),
+//  - the elastic energy stored in a contact, and the collision time that sets the step.
+// The force loop is specialised on the law at compile time (World::compute_forces_in), so
+// a law's arithmetic inlines into the loop.
+//
+// Adding a law: its own header in core/dem/laws/ (with a .cpp if it needs one), one row
+// in ContactLawList below, one enum value in proto/pileflow.proto, and its test.
+#include <optional>
+#include <span>
+#include <string>
+#include <string_view>
+#include <variant>
+
+#include "core/dem/contact_parameters.h"
+#include "core/dem/laws/hertz_mindlin.h"
+#include "core/dem/laws/linear.h"
 
 namespace pileflow::dem {
 
-struct ContactLaw {
-  double normal_stiffness = 1e4;       // k_n, m g / d
-  double tangential_stiffness = 1e4 * 2.0 / 7.0;  // k_t
-  double normal_damping = 0.0;         // eta_n
-  double friction = 0.8;               // mu_m
+// The registry: one row per law.
+template <class... Laws>
+struct LawList {
+  using Variant = std::variant<Laws...>;
 };
+using ContactLawList = LawList<LinearLaw, HertzMindlinLaw>;
 
-// eta_n and t_col for a pair of largest grains (reduced mass m/2), SPEC §3:
-// eta_n = -ln(e) sqrt(2 m k_n) / sqrt(pi^2 + ln(e)^2), t_col = pi / sqrt(2 k_n/m - eta_n^2/m^2).
-struct DerivedContact {
-  ContactLaw law;
-  double collision_time = 0.0;  // t_col
+// A world's law with its derived constants (trivially copyable: a checkpoint stores it).
+using ContactLaw = ContactLawList::Variant;
+
+// What the registry knows of a law without its constants.
+struct LawInfo {
+  proto::ContactLaw id;
+  std::string_view name;  // scene "law", `--set contact_law=NAME`
+  std::span<const ContactParameter* const> parameters;
 };
-DerivedContact derive_contact_law(double normal_stiffness, double kt_over_kn, double friction,
-                                  double restitution);
+const LawInfo& law_info(proto::ContactLaw id);
+std::span<const LawInfo> all_laws();
+// The law of this name (scene "law", `--set contact_law=NAME`), if there is one, and the
+// names of all laws, comma-separated, for messages.
+std::optional<proto::ContactLaw> law_by_name(std::string_view name);
+std::string law_names();
 
-// The force itself is core/dem/contact_batch.h: one branch-free implementation that the
-// force loop runs on SIMD batches of touching pairs and contact_force<S> on one pair.
+// The one validator, for scene files and jobs alike: the parameters the chosen law reads,
+// against their ranges, then what the law needs on top (Law::check: Hertz-Mindlin's
+// restitution is at least kMinimumHertzRestitution). Returns the first problem, its field
+// named as in a scene file ("contact.k_n", scene_keys) or a JobSpec ("stiffness_kn");
+// nullopt when all is well.
+std::optional<ContactError> validate_contact(const ContactParameters& p, bool scene_keys);
+
+// Derives the law's constants (validate first).
+ContactLaw derive_contact_law(const ContactParameters& p);
+
+// The collision time of the law that the step is a fraction of (SPEC §3: dt = t_col / n).
+double collision_time(const ContactLaw& law);
+// The law's friction (shared by every law) and its registry row.
+double friction(const ContactLaw& law);
+const LawInfo& law_info(const ContactLaw& law);
 
 }  // namespace pileflow::dem

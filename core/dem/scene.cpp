@@ -58,6 +58,44 @@ void refuse_unknown_keys(const json& object, const std::string& path, std::initi
   }
 }
 
+// The "contact" object: "law" (default linear) and that law's parameters, each defaulting
+// to ContactParameters, checked by the one validator (validate_contact).
+ContactParameters contact_parameters(const json& contact) {
+  if (!contact.is_object()) refuse("contact", contact.dump().substr(0, 60), "a JSON object");
+  ContactParameters p;
+  if (contact.contains("law")) {
+    const json& name = contact.at("law");
+    const auto law = name.is_string() ? law_by_name(name.get<std::string>()) : std::nullopt;
+    if (!law) refuse("contact.law", name.dump(), "one of " + law_names());
+    p.law = *law;
+  }
+  const LawInfo& info = law_info(p.law);
+  for (const auto& item : contact.items()) {
+    if (item.key() == "law") continue;
+    const ContactParameter* rule = nullptr;
+    for (const ContactParameter* candidate : info.parameters) {
+      if (item.key() == candidate->scene_key) rule = candidate;
+    }
+    if (rule == nullptr) {
+      std::string keys = "law";
+      for (const ContactParameter* candidate : info.parameters) keys += std::string(", ") + candidate->scene_key;
+      std::string owner;
+      for (const LawInfo& other : all_laws()) {
+        for (const ContactParameter* candidate : other.parameters) {
+          if (item.key() == candidate->scene_key) owner = std::string(other.name);
+        }
+      }
+      throw std::invalid_argument("scene: unknown key contact." + item.key() +
+                                  (owner.empty() ? "" : " (a parameter of the " + owner + " law)") + " for the " +
+                                  std::string(info.name) + " law: allowed keys " + keys);
+    }
+    if (!item.value().is_number()) refuse("contact." + item.key(), item.value().dump(), "a number");
+    p.*(rule->member) = item.value().get<double>();
+  }
+  if (const auto error = validate_contact(p, true)) refuse(error->field, error->value, error->allowed);
+  return p;
+}
+
 void append_row(std::string& out, const char* format, auto... values) {
   char buf[512];
   const int n = std::snprintf(buf, sizeof buf, format, values...);
@@ -75,19 +113,13 @@ ParsedScene parse_scene(const json& scene, int threads) {
   const double dimension = number(scene, "dimension", "", 3, 2, 3);
   if (dimension != 2 && dimension != 3) refuse("dimension", json(dimension).dump(), "2 or 3");
   config.dimension = static_cast<int>(dimension);
-  const json contact = scene.value("contact", json::object());
-  refuse_unknown_keys(contact, "contact", {"k_n", "kt_over_kn", "mu_m", "restitution"});
-  const double k_n = number(contact, "k_n", "contact", 1e4, 1.0, 1e9);
-  const double kt_ratio = number(contact, "kt_over_kn", "contact", 2.0 / 7.0, 0.0, 1.0);
-  const double mu = number(contact, "mu_m", "contact", 0.8, 0.0, 100.0);
-  const double e = number(contact, "restitution", "contact", 0.8, 1e-6, 1.0);
-  const DerivedContact derived = derive_contact_law(k_n, kt_ratio, mu, e);
-  config.law = derived.law;
-  out.scene.collision_time = derived.collision_time;
+  config.law = derive_contact_law(contact_parameters(scene.value("contact", json::object())));
+  const double t_col = collision_time(config.law);
+  out.scene.collision_time = t_col;
   config.gravity = number(scene, "gravity", "", 1.0, 0.0, 1e6);
   // SPEC §3: a step coarser than t_col/10 is refused.
   const double dt_fraction = number(scene, "dt_fraction", "", 20.0, 10.0, 1e7);
-  config.dt = derived.collision_time / dt_fraction;
+  config.dt = t_col / dt_fraction;
   config.max_overlap_fraction = number(scene, "max_overlap_fraction", "", 0.25, 1e-6, 1.0);
   // Grains whose centre is below z = 0 farther than this from the z axis are removed, as a
   // job removes grains that left its disk; without it grains that fall off the floor are

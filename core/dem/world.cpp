@@ -177,15 +177,20 @@ std::pair<std::size_t, std::size_t> World::thread_grains(int thread, int team) c
 }
 
 void World::compute_forces(double history_dt, std::optional<double> then_kick) {
-  if (config_.dimension == 2) {
-    compute_forces_in<Planar>(history_dt, then_kick);
-  } else {
-    compute_forces_in<Spatial>(history_dt, then_kick);
-  }
+  // One force loop per space and law, each compiled with the law's arithmetic inline.
+  std::visit(
+      [&](const auto& law) {
+        if (config_.dimension == 2) {
+          compute_forces_in<Planar>(law, history_dt, then_kick);
+        } else {
+          compute_forces_in<Spatial>(law, history_dt, then_kick);
+        }
+      },
+      config_.law);
 }
 
-template <class S>
-void World::compute_forces_in(double history_dt, std::optional<double> then_kick) {
+template <class S, class Law>
+void World::compute_forces_in(const Law& law, double history_dt, std::optional<double> then_kick) {
   const std::size_t pairs = contacts_.size();
   const Vec3* x = grains_.position.data();
   Vec3* v = grains_.velocity.data();
@@ -200,7 +205,6 @@ void World::compute_forces_in(double history_dt, std::optional<double> then_kick
   const std::uint32_t* block_begin = contacts_.block_begin.data();
   Vec3* spring = contacts_.spring.data();
   std::uint8_t* in_contact = contacts_.touching.data();
-  const ContactLaw law = config_.law;
   const double dt = history_dt;
   const bool kick = then_kick.has_value();
   const double half_dt = then_kick.value_or(0.0);
@@ -229,7 +233,7 @@ void World::compute_forces_in(double history_dt, std::optional<double> then_kick
         // count.
         std::uint32_t touching_pair[kContactBatch];
         std::uint8_t touched_before[kContactBatch];
-        ContactBatchOf<S> batch;
+        ContactBatchOf<S, Law> batch;
         const std::uint32_t block_end = pair_begin[block_begin[b + 1]];
         for (std::uint32_t chunk = pair_begin[block_begin[b]]; chunk < block_end; chunk += kContactBatch) {
           const std::uint32_t end = std::min(block_end, chunk + kContactBatch);
@@ -260,6 +264,11 @@ void World::compute_forces_in(double history_dt, std::optional<double> then_kick
             const Vec3 relative_velocity = v[i] - v[j];
             batch.vx[k] = relative_velocity.x;
             batch.vz[k] = relative_velocity.z;
+            if constexpr (Law::kPairConstants > 0) {
+              double constants[Law::kPairConstants];
+              law.pair_constants(d[i], d[j], inv_m[i], inv_m[j], constants);
+              for (std::size_t c = 0; c < Law::kPairConstants; ++c) batch.pair[c][k] = constants[c];
+            }
             if constexpr (S::dimension == 3) {
               batch.uy[k] = u.y;
               batch.vy[k] = relative_velocity.y;
@@ -356,9 +365,11 @@ Energies World::energies() const {
         0.5 * (grains_.diameter[i] + grains_.diameter[j]) - norm(grains_.position[i] - grains_.position[j]);
     if (overlap < 0.0) continue;
     ++e.contacts;
-    const Vec3 u = contacts_.history(p);
-    e.elastic += 0.5 * config_.law.normal_stiffness * overlap * overlap +
-                 0.5 * config_.law.tangential_stiffness * dot(u, u);
+    e.elastic += std::visit(
+        [&](const auto& law) {
+          return law.elastic_energy(overlap, contacts_.history(p), grains_.diameter[i], grains_.diameter[j]);
+        },
+        config_.law);
   }
   return e;
 }

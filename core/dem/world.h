@@ -21,7 +21,7 @@ namespace pileflow::dem {
 
 struct WorldConfig {
   int dimension = 3;  // 2: disks in the x-z plane spinning about y; 3: spheres
-  ContactLaw law;
+  ContactLaw law = LinearLaw{};  // with its derived constants (derive_contact_law)
   double dt = 1e-3;
   double gravity = 1.0;  // along -z
   // Verlet skin beyond contact distance between two free grains, core units (d). Pairs
@@ -127,8 +127,8 @@ class World {
   // Adds the contact forces to the forces in place (weights), turns the summed n x F_t
   // into torques, and then kicks by then_kick (the step's second half kick), if given.
   void compute_forces(double history_dt, std::optional<double> then_kick);
-  template <class S>
-  void compute_forces_in(double history_dt, std::optional<double> then_kick);
+  template <class S, class Law>
+  void compute_forces_in(const Law& law, double history_dt, std::optional<double> then_kick);
   // Thread `thread` of a team of `team` works on a contiguous run of blocks with about
   // equal pair counts, and on their grains (all grains split evenly before the first list).
   std::pair<std::size_t, std::size_t> thread_blocks(int thread, int team) const;

@@ -214,12 +214,10 @@ JobState decode(const std::string& bytes, const std::string& hash, int threads) 
 JobState build(const proto::JobSpec& spec, const RunOptions& options) {
   const int threads = options.threads;
   const units::LabScale scale = scale_of(spec);
-  const dem::DerivedContact contact =
-      dem::derive_contact_law(spec.stiffness_kn(), spec.kt_over_kn(), spec.friction_mu(), spec.restitution());
   dem::WorldConfig config;
   config.dimension = static_cast<int>(spec.dimension());
-  config.law = contact.law;
-  config.dt = contact.collision_time / spec.dt_fraction();
+  config.law = dem::derive_contact_law(contact_parameters(spec));
+  config.dt = dem::collision_time(config.law) / spec.dt_fraction();
   config.gravity = 1.0;
   const double radius = scale.length_to_core(spec.disk_radius_mm());
   config.removal_radius = radius;

@@ -10,6 +10,7 @@
 #include <stdexcept>
 
 #include "core/dem/contact_law.h"
+#include "core/job/spec.h"
 #include "core/units/units.h"
 
 namespace pileflow::job {
@@ -113,10 +114,9 @@ double estimated_grains(const proto::JobSpec& spec) {
 }
 
 double dem_time_step_s(const proto::JobSpec& spec) {
-  const auto contact =
-      dem::derive_contact_law(spec.stiffness_kn(), spec.kt_over_kn(), spec.friction_mu(), spec.restitution());
+  const double t_col = dem::collision_time(dem::derive_contact_law(contact_parameters(spec)));
   const units::LabScale scale{spec.grain_diameter_mm(), spec.grain_mass_g(), spec.gravity_mm_s2()};
-  return scale.time_to_lab(contact.collision_time) / spec.dt_fraction();
+  return scale.time_to_lab(t_col) / spec.dt_fraction();
 }
 
 double dem_steps(const proto::JobSpec& spec, double settle_s) {

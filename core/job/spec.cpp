@@ -1,5 +1,6 @@
 #include "core/job/spec.h"
 
+#include <algorithm>
 #include <charconv>
 #include <cmath>
 #include <cstdio>
@@ -53,10 +54,14 @@ proto::JobSpec base_spec() {
   s.set_grain_mass_g(2.5e-4);
   s.set_gravity_mm_s2(9800.0);
   s.set_min_diameter_ratio(1.0 / std::sqrt(2.0));  // SPEC §2
-  s.set_stiffness_kn(1e4);                         // SPEC §3 defaults
-  s.set_kt_over_kn(2.0 / 7.0);
-  s.set_friction_mu(0.8);
-  s.set_restitution(0.8);
+  const dem::ContactParameters contact;  // the one place for the contact defaults
+  s.set_contact_law(contact.law);
+  s.set_stiffness_kn(contact.normal_stiffness);
+  s.set_kt_over_kn(contact.stiffness_ratio);
+  s.set_youngs_modulus(contact.youngs_modulus);
+  s.set_poisson_ratio(contact.poisson_ratio);
+  s.set_friction_mu(contact.friction);
+  s.set_restitution(contact.restitution);
   s.set_dt_fraction(20.0);
   s.set_amplitude_mm(0.04);  // reference condition, SPEC §5
   s.set_frequency_hz(200.0);
@@ -176,12 +181,29 @@ void set_field(proto::JobSpec& spec, const std::string& key, const std::string& 
       reflection->SetString(&spec, field, value);
       return;
     case FieldDescriptor::CPPTYPE_ENUM: {
+      // Values by their short lower-case name: model=ndt for MODEL_NDT,
+      // contact_law=hertz_mindlin for CONTACT_LAW_HERTZ_MINDLIN (the prefix is the
+      // enum's name in upper snake case), or by their full name.
       const auto* e = field->enum_type();
-      std::string upper = "MODEL_";
+      std::string prefix;
+      for (char c : e->name()) {
+        if (std::isupper(static_cast<unsigned char>(c)) && !prefix.empty()) prefix += '_';
+        prefix += static_cast<char>(std::toupper(static_cast<unsigned char>(c)));
+      }
+      prefix += '_';
+      std::string upper = prefix;
       for (char c : value) upper += static_cast<char>(std::toupper(static_cast<unsigned char>(c)));
       const auto* ev = e->FindValueByName(upper);
       if (ev == nullptr) ev = e->FindValueByName(value);
-      if (ev == nullptr) throw SpecError(key, value, "dem or ndt");
+      if (ev == nullptr) {
+        std::string allowed;
+        for (int i = 0; i < e->value_count(); ++i) {
+          std::string name = e->value(i)->name().substr(prefix.size());
+          for (char& c : name) c = static_cast<char>(std::tolower(static_cast<unsigned char>(c)));
+          allowed += (i ? (i + 1 == e->value_count() ? " or " : ", ") : "") + name;
+        }
+        throw SpecError(key, value, allowed);
+      }
       reflection->SetEnum(&spec, field, ev);
       return;
     }
@@ -211,10 +233,9 @@ void validate(const proto::JobSpec& s) {
   require_range("grain_mass_g", s.grain_mass_g(), 0.0, 1e6, true);
   require_range("gravity_mm_s2", s.gravity_mm_s2(), 0.0, 1e8, true);
   require_range("min_diameter_ratio", s.min_diameter_ratio(), 0.5, 1.0);
-  require_range("stiffness_kn", s.stiffness_kn(), 1e2, 1e8);
-  require_range("kt_over_kn", s.kt_over_kn(), 0.0, 1.0);
-  require_range("friction_mu", s.friction_mu(), 0.0, 10.0);
-  require_range("restitution", s.restitution(), 0.0, 1.0, true);
+  if (const auto error = dem::validate_contact(contact_parameters(s), false)) {
+    throw SpecError(error->field, error->value, error->allowed);
+  }
   // SPEC §3: a step coarser than t_col/10 is refused.
   require_range("dt_fraction", s.dt_fraction(), 10.0, 1e5);
   const double d = s.grain_diameter_mm();
@@ -256,6 +277,15 @@ std::string spec_hash(const proto::JobSpec& spec) {
   proto::JobSpec canonical = spec;
   canonical.clear_preset();
   canonical.clear_checkpoint_every_s();
+  // Parameters the chosen contact law does not read do not change the result.
+  const auto& used = dem::law_info(spec.contact_law()).parameters;
+  const auto* descriptor = canonical.GetDescriptor();
+  for (const dem::LawInfo& law : dem::all_laws()) {
+    for (const dem::ContactParameter* parameter : law.parameters) {
+      if (std::find(used.begin(), used.end(), parameter) != used.end()) continue;
+      canonical.GetReflection()->ClearField(&canonical, descriptor->FindFieldByName(parameter->spec_field));
+    }
+  }
   std::string bytes;
   {
     google::protobuf::io::StringOutputStream raw(&bytes);
@@ -264,6 +294,18 @@ std::string spec_hash(const proto::JobSpec& spec) {
     canonical.SerializeToCodedStream(&coded);
   }
   return hex64(fnv1a64(bytes.data(), bytes.size()));
+}
+
+dem::ContactParameters contact_parameters(const proto::JobSpec& spec) {
+  dem::ContactParameters p;
+  p.law = spec.contact_law();
+  p.normal_stiffness = spec.stiffness_kn();
+  p.stiffness_ratio = spec.kt_over_kn();
+  p.youngs_modulus = spec.youngs_modulus();
+  p.poisson_ratio = spec.poisson_ratio();
+  p.friction = spec.friction_mu();
+  p.restitution = spec.restitution();
+  return p;
 }
 
 std::vector<double> analysis_radii_mm(const proto::JobSpec& spec) {

@@ -5,6 +5,7 @@
 #include <string>
 #include <vector>
 
+#include "core/dem/contact_law.h"
 #include "core/util/hash.h"
 #include "pileflow.pb.h"
 
@@ -39,6 +40,9 @@ void validate(const proto::JobSpec& spec);
 // Canonical hash of everything that determines the result (execution-only fields such as
 // checkpoint_every_s and the informational preset name are excluded). 16 hex digits.
 std::string spec_hash(const proto::JobSpec& spec);
+
+// The contact law's parameters of a spec (core units), for dem::derive_contact_law.
+dem::ContactParameters contact_parameters(const proto::JobSpec& spec);
 
 // Analysis radii in mm: the spec's, or 1/4, 1/2, 3/4 of the disk radius (SPEC §7).
 std::vector<double> analysis_radii_mm(const proto::JobSpec& spec);

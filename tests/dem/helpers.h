@@ -8,13 +8,23 @@
 
 namespace pileflow::dem::testing {
 
+// The linear law (SPEC §3) with these parameters and its derived constants.
+inline LinearLaw linear_law(double k_n, double kt_over_kn, double mu, double e) {
+  ContactParameters p;
+  p.normal_stiffness = k_n;
+  p.stiffness_ratio = kt_over_kn;
+  p.friction = mu;
+  p.restitution = e;
+  return LinearLaw::derive(p);
+}
+
 inline WorldConfig config(int dimension, double k_n, double kt_over_kn, double mu, double e,
                           double dt_fraction, double gravity = 0.0) {
-  const DerivedContact c = derive_contact_law(k_n, kt_over_kn, mu, e);
+  const LinearLaw law = linear_law(k_n, kt_over_kn, mu, e);
   WorldConfig w;
   w.dimension = dimension;
-  w.law = c.law;
-  w.dt = c.collision_time / dt_fraction;
+  w.law = law;
+  w.dt = law.collision_time / dt_fraction;
   w.gravity = gravity;
   return w;
 }

@@ -1,6 +1,7 @@
 // The force loop's SIMD batches of the contact law against the same law on one pair:
 // every lane, any batch size (padded tails included), must give the bits of
-// contact_force<S>, in 2D and 3D, for sticking, sliding, just-formed and k_t = 0 contacts.
+// contact_force<S, Law>, in 2D and 3D, for sticking, sliding, just-formed and k_t = 0
+// contacts, with the linear and the Hertz-Mindlin law.
 // And a world checkpoint of the previous format is refused by name.
 #include <gtest/gtest.h>
 
@@ -39,52 +40,64 @@ Case random_case(Rng& rng, bool planar) {
   return c;
 }
 
-class ContactBatchTest : public ::testing::TestWithParam<double> {};  // k_t / k_n
+// The pair constants of law for a random pair: diameters in [1/sqrt(2), 1], masses d^3,
+// and one in five pairs with a floor grain (infinite mass).
+template <class Law>
+std::array<double, Law::kPairConstants> random_pair(const Law& law, Rng& rng) {
+  const double d_i = rng.uniform(0.7, 1.0), d_j = rng.uniform(0.7, 1.0);
+  const double inv_j = rng.uniform(0.0, 1.0) < 0.2 ? 0.0 : 1.0 / (d_j * d_j * d_j);
+  std::array<double, Law::kPairConstants> pair{};
+  law.pair_constants(d_i, d_j, 1.0 / (d_i * d_i * d_i), inv_j, pair.data());
+  return pair;
+}
 
-TEST_P(ContactBatchTest, PlanarLanesGiveTheBitsOfOnePair) {
-  const ContactLaw law = derive_contact_law(1e4, GetParam(), 0.8, 0.8).law;
+// Every lane of planar batches of 1..32 pairs against contact_force on one pair; returns
+// how many lanes slid (their spring ends at the cap length mu |F_n| / k_t).
+template <class Law>
+std::size_t check_planar_lanes(const Law& law, std::uint64_t seed) {
   const double dt = 1e-3;
-  Rng rng(11);
+  Rng rng(seed);
   std::size_t sliding = 0, compared = 0;
   for (std::uint32_t count = 1; count <= kContactBatch; ++count) {
-    ContactBatch<PlanarContact> batch;
+    ContactBatch<2, Law> batch;
     Case cases[kContactBatch];
+    std::array<double, Law::kPairConstants> pairs[kContactBatch];
     for (std::uint32_t k = 0; k < count; ++k) {
       const Case c = cases[k] = random_case(rng, true);
       batch.rx[k] = c.rx, batch.rz[k] = c.rz, batch.dist2[k] = c.rx * c.rx + c.rz * c.rz, batch.reach[k] = c.reach;
       batch.vx[k] = c.vx, batch.vz[k] = c.vz, batch.lever[k] = c.ly, batch.ux[k] = c.ux, batch.uz[k] = c.uz;
+      pairs[k] = random_pair(law, rng);
+      for (std::size_t n = 0; n < Law::kPairConstants; ++n) batch.pair[n][k] = pairs[k][n];
     }
     batch.evaluate(count, law, dt);
     for (std::uint32_t k = 0; k < count; ++k) {
       const Case& c = cases[k];
       Vec2 spring{c.ux, c.uz};
-      const PairForce<Planar> one = contact_force<Planar>({c.rx, c.rz}, c.reach, {c.vx, c.vz}, c.ly, spring, law, dt);
-      ASSERT_TRUE(same_bits(one.force_on_i.x, batch.fx[k]) && same_bits(one.force_on_i.z, batch.fz[k]) &&
+      const PairForce<Planar> one =
+          contact_force<Planar>({c.rx, c.rz}, c.reach, {c.vx, c.vz}, c.ly, spring, law, pairs[k], dt);
+      EXPECT_TRUE(same_bits(one.force_on_i.x, batch.fx[k]) && same_bits(one.force_on_i.z, batch.fz[k]) &&
                   same_bits(one.normal_cross_tangential, batch.nxf[k]) && same_bits(spring.x, batch.ux[k]) &&
                   same_bits(spring.z, batch.uz[k]) && same_bits(one.overlap, batch.overlap[k]))
           << "batch of " << count << ", lane " << k;
-      // Count the lanes that slid: their spring ends at the cap length mu |F_n| / k_t.
       const double dist = std::hypot(c.rx, c.rz);
-      const double normal_force =
-          law.normal_stiffness * one.overlap - law.normal_damping * (c.vx * c.rx + c.vz * c.rz) / dist;
-      const double cap = law.friction * std::fabs(normal_force);
-      if (std::fabs(law.tangential_stiffness * std::hypot(spring.x, spring.z) - cap) <= 1e-9 * cap) ++sliding;
+      const auto response = law.respond(one.overlap, (c.vx * c.rx + c.vz * c.rz) / dist, pairs[k]);
+      const double cap = law.friction * std::fabs(response.normal_force);
+      if (std::fabs(response.tangential_stiffness * std::hypot(spring.x, spring.z) - cap) <= 1e-9 * cap) ++sliding;
     }
     compared += count;
   }
   EXPECT_EQ(compared, kContactBatch * (kContactBatch + 1) / 2);
-  if (GetParam() > 0.0) {
-    EXPECT_GT(sliding, 0U);  // both branches of the cap were exercised
-  }
+  return sliding;
 }
 
-TEST_P(ContactBatchTest, SpatialLanesGiveTheBitsOfOnePair) {
-  const ContactLaw law = derive_contact_law(1e4, GetParam(), 0.8, 0.8).law;
+template <class Law>
+void check_spatial_lanes(const Law& law, std::uint64_t seed) {
   const double dt = 1e-3;
-  Rng rng(12);
+  Rng rng(seed);
   for (std::uint32_t count = 1; count <= kContactBatch; ++count) {
-    ContactBatch<SpatialContact> batch;
+    ContactBatch<3, Law> batch;
     Case cases[kContactBatch];
+    std::array<double, Law::kPairConstants> pairs[kContactBatch];
     for (std::uint32_t k = 0; k < count; ++k) {
       const Case c = cases[k] = random_case(rng, false);
       batch.rx[k] = c.rx, batch.ry[k] = c.ry, batch.rz[k] = c.rz;
@@ -92,14 +105,16 @@ TEST_P(ContactBatchTest, SpatialLanesGiveTheBitsOfOnePair) {
       batch.vx[k] = c.vx, batch.vy[k] = c.vy, batch.vz[k] = c.vz;
       batch.lx[k] = c.lx, batch.ly[k] = c.ly, batch.lz[k] = c.lz;
       batch.ux[k] = c.ux, batch.uy[k] = c.uy, batch.uz[k] = c.uz;
+      pairs[k] = random_pair(law, rng);
+      for (std::size_t n = 0; n < Law::kPairConstants; ++n) batch.pair[n][k] = pairs[k][n];
     }
     batch.evaluate(count, law, dt);
     for (std::uint32_t k = 0; k < count; ++k) {
       const Case& c = cases[k];
       Vec3 spring{c.ux, c.uy, c.uz};
       const PairForce<Spatial> one = contact_force<Spatial>({c.rx, c.ry, c.rz}, c.reach, {c.vx, c.vy, c.vz},
-                                                            {c.lx, c.ly, c.lz}, spring, law, dt);
-      ASSERT_TRUE(same_bits(one.force_on_i.x, batch.fx[k]) && same_bits(one.force_on_i.y, batch.fy[k]) &&
+                                                            {c.lx, c.ly, c.lz}, spring, law, pairs[k], dt);
+      EXPECT_TRUE(same_bits(one.force_on_i.x, batch.fx[k]) && same_bits(one.force_on_i.y, batch.fy[k]) &&
                   same_bits(one.force_on_i.z, batch.fz[k]) &&
                   same_bits(one.normal_cross_tangential.x, batch.tx[k]) &&
                   same_bits(one.normal_cross_tangential.y, batch.ty[k]) &&
@@ -112,21 +127,51 @@ TEST_P(ContactBatchTest, SpatialLanesGiveTheBitsOfOnePair) {
   }
 }
 
+// Hertz-Mindlin with the default E and nu: the overlaps of random_case (up to 5 % of the
+// reach) are large for it, which exercises the Coulomb cap.
+HertzMindlinLaw hertz_law(double restitution) {
+  ContactParameters p;
+  p.law = proto::CONTACT_LAW_HERTZ_MINDLIN;
+  p.restitution = restitution;
+  return HertzMindlinLaw::derive(p);
+}
+
+class ContactBatchTest : public ::testing::TestWithParam<double> {};  // k_t / k_n
+
+TEST_P(ContactBatchTest, PlanarLanesGiveTheBitsOfOnePair) {
+  const std::size_t sliding = check_planar_lanes(testing::linear_law(1e4, GetParam(), 0.8, 0.8), 11);
+  if (GetParam() > 0.0) {
+    EXPECT_GT(sliding, 0U);  // both branches of the cap were exercised
+  }
+}
+
+TEST_P(ContactBatchTest, SpatialLanesGiveTheBitsOfOnePair) {
+  check_spatial_lanes(testing::linear_law(1e4, GetParam(), 0.8, 0.8), 12);
+}
+
+TEST(ContactBatchHertzMindlin, LanesGiveTheBitsOfOnePair) {
+  for (const double e : {0.8, 0.3}) {
+    const HertzMindlinLaw law = hertz_law(e);
+    EXPECT_GT(check_planar_lanes(law, 13), 0U);
+    check_spatial_lanes(law, 14);
+  }
+}
+
 INSTANTIATE_TEST_SUITE_P(TangentialStiffness, ContactBatchTest, ::testing::Values(2.0 / 7.0, 2.0 / 3.0, 0.0));
 
 // The sliding rescale of the shared code: a spring far past the cap ends at mu |F_n| / k_t,
 // tangent to the contact (SPEC §3), and a just-formed contact (zero spring) with no
 // tangential motion has no tangential force.
 TEST(ContactLaw, SlidingSpringEndsAtTheCapLengthInTheTangentPlane) {
-  const ContactLaw law = derive_contact_law(1e4, 2.0 / 7.0, 0.5, 0.8).law;
+  const LinearLaw law = testing::linear_law(1e4, 2.0 / 7.0, 0.5, 0.8);
   Vec3 spring{0.0, 0.3, 0.0};  // k_t |u| = 857 against mu F_n = 0.5 * 1e4 * 0.01 = 50
-  const PairForce<Spatial> f = contact_force<Spatial>({0, 0, 0.99}, 1.0, {}, {}, spring, law, 1e-4);
+  const PairForce<Spatial> f = contact_force<Spatial>({0, 0, 0.99}, 1.0, {}, {}, spring, law, {}, 1e-4);
   const double cap_length = law.friction * (law.normal_stiffness * 0.01) / law.tangential_stiffness;
   EXPECT_NEAR(std::hypot(spring.x, spring.y, spring.z), cap_length, 1e-15);
   EXPECT_EQ(spring.z, 0.0);
   EXPECT_NEAR(f.force_on_i.y, -law.friction * law.normal_stiffness * 0.01, 1e-12);
   Vec3 fresh{};
-  const PairForce<Spatial> g = contact_force<Spatial>({0, 0, 0.99}, 1.0, {}, {}, fresh, law, 1e-4);
+  const PairForce<Spatial> g = contact_force<Spatial>({0, 0, 0.99}, 1.0, {}, {}, fresh, law, {}, 1e-4);
   EXPECT_EQ(g.force_on_i.x, 0.0);
   EXPECT_EQ(g.force_on_i.y, 0.0);
   EXPECT_NEAR(g.force_on_i.z, law.normal_stiffness * 0.01, 1e-9);

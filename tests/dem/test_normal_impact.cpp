@@ -47,20 +47,20 @@ class NormalImpact : public ::testing::TestWithParam<int> {};
 
 TEST_P(NormalImpact, RestitutionAndDurationMatchClosedForm) {
   const int dim = GetParam();
-  const DerivedContact law = derive_contact_law(1e4, 2.0 / 7.0, 0.8, 0.8);
+  const LinearLaw law = testing::linear_law(1e4, 2.0 / 7.0, 0.8, 0.8);
   // SPEC §3 quotes eta_n ≈ 10.02 and t_col ≈ 0.0223 for k_n = 1e4, e = 0.8.
-  EXPECT_NEAR(law.law.normal_damping, 10.02, 0.01);
+  EXPECT_NEAR(law.normal_damping, 10.02, 0.01);
   EXPECT_NEAR(law.collision_time, 0.0223, 0.0001);
   struct Case { double da, db; bool fixed; };
   const std::vector<Case> cases = {{1.0, 1.0, false}, {1.0, 0.75, false}, {0.8, 1.0, true}};
   for (double e : {0.7, 0.8, 0.9, 1.0}) {
-    const double eta = derive_contact_law(1e4, 2.0 / 7.0, 0.8, e).law.normal_damping;
+    const double eta = testing::linear_law(1e4, 2.0 / 7.0, 0.8, e).normal_damping;
     for (const Case& c : cases) {
       const Oscillator exact(1e4, eta, reduced_mass(dim, c.da, c.db, c.fixed));
       const Impact got = collide(dim, e, c.da, c.db, c.fixed, 100.0);
       SCOPED_TRACE(::testing::Message() << "e=" << e << " da=" << c.da << " db=" << c.db << " fixed=" << c.fixed);
       EXPECT_NEAR(got.restitution, exact.restitution(), 0.01);
-      const double dt = derive_contact_law(1e4, 2.0 / 7.0, 0.8, e).collision_time / 100.0;
+      const double dt = testing::linear_law(1e4, 2.0 / 7.0, 0.8, e).collision_time / 100.0;
       EXPECT_NEAR(got.duration, exact.duration(), 2.0 * dt);
     }
     // Equal largest grains: the closed form is SPEC §3's own e.
@@ -71,7 +71,7 @@ TEST_P(NormalImpact, RestitutionAndDurationMatchClosedForm) {
 
 TEST_P(NormalImpact, ErrorShrinksWithTimeStep) {
   const int dim = GetParam();
-  const double eta = derive_contact_law(1e4, 2.0 / 7.0, 0.8, 0.8).law.normal_damping;
+  const double eta = testing::linear_law(1e4, 2.0 / 7.0, 0.8, 0.8).normal_damping;
   const Oscillator exact(1e4, eta, 0.5);
   // The error depends on where between two steps the contact begins: average |error|
   // over 16 phases of the first touch.

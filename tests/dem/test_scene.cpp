@@ -37,9 +37,11 @@ TEST(Scene, UnknownKeysAreRefusedByName) {
   EXPECT_NE(refusal(top).find("unknown key durration"), std::string::npos) << refusal(top);
 
   json contact = falling_grain_scene();
-  contact["contact"] = {{"law", "hertz_mindlin"}, {"youngs_modulus", 1e6}};
+  contact["contact"] = {{"k_n", 1e4}, {"youngs_modulus", 1e6}};  // a Hertz-Mindlin key, the linear law
   const std::string message = refusal(contact);
-  EXPECT_NE(message.find("unknown key contact.law"), std::string::npos) << message;
+  EXPECT_NE(message.find("unknown key contact.youngs_modulus (a parameter of the hertz_mindlin law)"),
+            std::string::npos)
+      << message;
   EXPECT_NE(message.find("k_n"), std::string::npos) << "the allowed keys are listed: " << message;
 
   json grain = falling_grain_scene();

@@ -38,7 +38,7 @@ TEST_P(Tangential, GrossSlidingImpulseIsMuTimesNormalImpulse) {
   // Closed form: sliding throughout, the tangential impulse is mu * integral |F_n| dt with
   // F_n = -m delta'' of the damped oscillator (m_eff = m = 1 on a fixed surface). delta''
   // changes sign once, at omega t* = atan2(2 gamma omega, gamma^2 - omega^2).
-  const testing::Oscillator osc(1e4, cfg.law.normal_damping, 1.0);
+  const testing::Oscillator osc(1e4, std::get<LinearLaw>(cfg.law).normal_damping, 1.0);
   const double w = osc.omega, g = osc.gamma;
   auto rate = [&](double t) { return (v_n / w) * std::exp(-g * t) * (w * std::cos(w * t) - g * std::sin(w * t)); };
   const double t_star = std::atan2(2 * g * w, g * g - w * w) / w;

@@ -48,6 +48,23 @@ TEST(Cli, RefusedValuesNameFieldValueAndRange) {
   EXPECT_NE(bad_preset.out.find("small-2d"), std::string::npos) << bad_preset.out;
 }
 
+// A job chooses its contact law with --set: the Hertz-Mindlin pile builds, settles and
+// vibrates, and is a different run from the linear one.
+TEST(Cli, HertzMindlinJobRuns) {
+  const std::string common = " run --preset small-2d --set duration_s=0.2 --json";
+  const Ran hertz = shell(kBinary + common + " --set contact_law=hertz_mindlin --set youngs_modulus=1e6");
+  ASSERT_EQ(hertz.status, 0) << hertz.out;
+  const Ran linear = shell(kBinary + common);
+  ASSERT_EQ(linear.status, 0) << linear.out;
+  const auto hash = [](const std::string& out) {
+    const auto at = out.find("\"state_hash\":\"");
+    return at == std::string::npos ? std::string() : out.substr(at + 14, 16);
+  };
+  EXPECT_EQ(hash(hertz.out).size(), 16U) << hertz.out;
+  EXPECT_NE(hash(hertz.out), hash(linear.out));
+  EXPECT_NE(hertz.out.find("\"settled\":true"), std::string::npos) << hertz.out;
+}
+
 // Our own formats refuse a key they do not know, naming it: a JobSpec file and a scene.
 TEST(Cli, UnknownKeysInSpecAndSceneFilesAreRefusedByName) {
   const fs::path dir = fs::temp_directory_path() / ("pileflow_cli_keys_" + std::to_string(::getpid()));
@@ -56,11 +73,12 @@ TEST(Cli, UnknownKeysInSpecAndSceneFilesAreRefusedByName) {
   const Ran spec = shell(kBinary + " run --spec " + (dir / "spec.json").string() + " --json");
   EXPECT_NE(spec.status, 0);
   EXPECT_NE(spec.out.find("durration_s"), std::string::npos) << spec.out;
-  std::ofstream(dir / "scene.json") << R"({"dimension": 3, "contact": {"law": "hertz_mindlin", "youngs_modulus": 1e6},
+  // A Hertz-Mindlin key without naming that law: the linear law does not read it.
+  std::ofstream(dir / "scene.json") << R"({"dimension": 3, "contact": {"youngs_modulus": 1e6},
     "grains": [{"x": [0, 0, 1.2], "d": 1.0}]})";
   const Ran scene = shell(kBinary + " run --scene " + (dir / "scene.json").string() + " --json");
   EXPECT_NE(scene.status, 0);
-  EXPECT_NE(scene.out.find("contact.law"), std::string::npos) << scene.out;
+  EXPECT_NE(scene.out.find("contact.youngs_modulus"), std::string::npos) << scene.out;
   fs::remove_all(dir);
 }
 

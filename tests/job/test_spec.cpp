@@ -82,5 +82,49 @@ TEST(Spec, HashIgnoresExecutionFieldsOnly) {
   EXPECT_NE(spec_hash(a), spec_hash(b));
 }
 
+// The contact law is a spec field; each law reads only its own parameters, and only those
+// enter the hash (so a linear spec hashes as it did before the field existed).
+TEST(Spec, ContactLawChoosesItsParametersAndItsHash) {
+  proto::JobSpec linear = preset("small-2d");
+  EXPECT_EQ(linear.contact_law(), proto::CONTACT_LAW_LINEAR);
+  proto::JobSpec other_modulus = linear;
+  other_modulus.set_youngs_modulus(5e6);
+  EXPECT_EQ(spec_hash(linear), spec_hash(other_modulus)) << "the linear law does not read E";
+  proto::JobSpec without = linear;
+  without.clear_youngs_modulus();
+  without.clear_poisson_ratio();
+  EXPECT_EQ(spec_hash(linear), spec_hash(without));
+
+  proto::JobSpec hertz = linear;
+  apply_assignment(hertz, "contact_law=hertz_mindlin");
+  EXPECT_EQ(hertz.contact_law(), proto::CONTACT_LAW_HERTZ_MINDLIN);
+  EXPECT_EQ(refusal(hertz), "");
+  EXPECT_NE(spec_hash(hertz), spec_hash(linear));
+  proto::JobSpec hertz_kn = hertz;
+  hertz_kn.set_stiffness_kn(3e4);
+  EXPECT_EQ(spec_hash(hertz), spec_hash(hertz_kn)) << "Hertz-Mindlin does not read k_n";
+  proto::JobSpec hertz_e = hertz;
+  hertz_e.set_youngs_modulus(5e6);
+  EXPECT_NE(spec_hash(hertz), spec_hash(hertz_e));
+
+  // One validator with the law's ranges: E and nu are checked for Hertz-Mindlin only.
+  hertz.set_poisson_ratio(0.6);
+  EXPECT_NE(refusal(hertz).find("invalid poisson_ratio = 0.6: allowed [0, 0.5]"), std::string::npos)
+      << refusal(hertz);
+  linear.set_poisson_ratio(0.6);
+  EXPECT_EQ(refusal(linear), "");
+  hertz.set_poisson_ratio(0.25);
+  hertz.set_restitution(0.02);
+  EXPECT_NE(refusal(hertz).find("restitution = 0.02: allowed [0.05, 1] with the hertz_mindlin law"),
+            std::string::npos)
+      << refusal(hertz);
+  try {
+    apply_assignment(hertz, "contact_law=hertz");
+    FAIL();
+  } catch (const SpecError& e) {
+    EXPECT_NE(std::string(e.what()).find("allowed linear or hertz_mindlin"), std::string::npos) << e.what();
+  }
+}
+
 }  // namespace
 }  // namespace pileflow::job
