@@ -1,5 +1,7 @@
 #include "client/cmd_common.h"
 
+#include <cmath>
+#include <cstdio>
 #include <ctime>
 #include <fstream>
 #include <iostream>
@@ -7,6 +9,9 @@
 
 #include <google/protobuf/util/json_util.h>
 
+#include "client/spec_fields.h"
+#include "core/analysis/lab_file.h"
+#include "core/dem/blowup.h"
 #include "core/job/spec.h"
 
 namespace pileflow::client {
@@ -29,33 +34,117 @@ void add_common_options(CLI::App& command, CommonOptions& options) {
   command.add_flag("--json", options.json, "print JSON");
 }
 
-void run_guarded(int& exit_code, const std::function<int()>& body) {
+int exit_status_for(const std::exception& error) {
+  if (dynamic_cast<const DaemonUnavailable*>(&error) != nullptr) return kExitUnavailable;
+  if (const auto* refused = dynamic_cast<const RequestRefused*>(&error)) {
+    switch (refused->code()) {
+      case proto::BAD_REQUEST:
+      case proto::INVALID_SPEC:
+        return kExitBadInput;
+      case proto::NOT_FOUND:
+        return kExitNotFound;
+      case proto::PERMISSION_DENIED:
+      case proto::CONFLICT:
+        return kExitRefused;
+      default:
+        return kExitFailed;  // BAD_VERSION, INTERNAL
+    }
+  }
+  if (dynamic_cast<const dem::BlowUp*>(&error) != nullptr) return kExitJobFailed;
+  // SpecError is an invalid_argument; so are the client's own refusals of options.
+  if (dynamic_cast<const std::invalid_argument*>(&error) != nullptr) return kExitBadInput;
+  if (dynamic_cast<const analysis::LabFormatError*>(&error) != nullptr) return kExitBadInput;
+  return kExitFailed;
+}
+
+int report_error(const std::string& command, const std::exception& error) {
+  std::cerr << "pileflow" << (command.empty() ? "" : " " + command) << ": ";
+  if (const auto* refused = dynamic_cast<const RequestRefused*>(&error)) {
+    std::cerr << proto::ErrorCode_Name(refused->code()) << ": ";
+  }
+  std::cerr << error.what() << "\n";
+  return exit_status_for(error);
+}
+
+void run_guarded(int& exit_code, const std::function<int()>& body, const std::string& command) {
   try {
     exit_code = body();
-  } catch (const DaemonUnavailable& e) {
-    std::cerr << "pileflow: " << e.what() << "\n";
-    exit_code = kExitUnavailable;
-  } catch (const RequestRefused& e) {
-    std::cerr << "pileflow: " << proto::ErrorCode_Name(e.code()) << ": " << e.what() << "\n";
-    exit_code = kExitError;
   } catch (const std::exception& e) {
-    std::cerr << "pileflow: " << e.what() << "\n";
-    exit_code = kExitError;
+    exit_code = report_error(command, e);
   }
 }
 
+std::string FitStatus::flag() const {
+  if (!ok) return "NOT FITTED: " + (note.empty() ? std::string("no value came out") : note);
+  if (poor()) {
+    char buffer[96];
+    std::snprintf(buffer, sizeof buffer, "POOR FIT: R² = %.3g < 0, it explains less than a constant", r_squared);
+    return buffer;
+  }
+  return "";
+}
+
+FitStatus fit_status(const proto::Fit& fit) {
+  FitStatus status;
+  status.r_squared = fit.r_squared();
+  bool finite = fit.parameters_size() > 0;
+  for (const auto& p : fit.parameters()) finite = finite && std::isfinite(p.value());
+  status.ok = finite;
+  if (!fit.json().empty()) {
+    const auto detail = nlohmann::json::parse(fit.json(), nullptr, false);
+    if (detail.is_object()) {
+      if (detail.contains("ok") && detail["ok"].is_boolean()) status.ok = detail["ok"].get<bool>() && finite;
+      if (detail.contains("note") && detail["note"].is_string()) status.note = detail["note"].get<std::string>();
+    }
+  }
+  if (!status.ok && status.note.empty() && !finite) status.note = "no finite value";
+  return status;
+}
+
 nlohmann::json fits_json(const proto::Result& result) {
+  // NaN is not JSON: such numbers are null.
+  auto number = [](double v) { return std::isfinite(v) ? nlohmann::json(v) : nlohmann::json(nullptr); };
   nlohmann::json fits = nlohmann::json::object();
   for (const auto& fit : result.fits()) {
     nlohmann::json parameters = nlohmann::json::object();
-    for (const auto& p : fit.parameters()) parameters[p.name()] = {{"value", p.value()}, {"std_error", p.std_error()}};
+    for (const auto& p : fit.parameters()) {
+      parameters[p.name()] = {{"value", number(p.value())}, {"std_error", number(p.std_error())}};
+    }
+    const FitStatus status = fit_status(fit);
     fits[fit.name()] = {{"parameters", parameters},
+                        {"ok", status.ok},
+                        {"note", status.note},
+                        {"poor_fit", status.poor()},
                         {"points_used", fit.points_used()},
                         {"points_refused", fit.points_refused()},
-                        {"chi2_per_dof", fit.chi2_per_dof()},
-                        {"r_squared", fit.r_squared()}};
+                        {"chi2_per_dof", number(fit.chi2_per_dof())},
+                        {"r_squared", number(fit.r_squared())}};
   }
   return fits;
+}
+
+const std::vector<TableColumn>& table_columns() {
+  static const std::vector<TableColumn> columns = {
+      {"ndt_bulk.c", "c", "NDT coefficient c of the bulk fit v_bar(slope) with c and mu both free"},
+      {"ndt_bulk.mu", "mu", "friction coefficient mu of that same fit (c and mu free)"},
+      {"ndt_bulk_mu_fixed.c", "c(mu=tan)", "c of the bulk fit with mu held at the repose slope (tan of the repose angle)"},
+      {"ndt_surface.c0", "c0", "surface coefficient c0 of the fit to the surface velocity v_t0(slope)"},
+      {"layer.a", "a", "a of the fluidised-layer fit h_s/h = a * slope"},
+      {"repose_slope", "repose", "slope of the settled pile before shaking (measured, not fitted)"}};
+  return columns;
+}
+
+nlohmann::json table_with_choice(nlohmann::json table, bool include_poor_fits) {
+  table["include_poor_fits"] = include_poor_fits;
+  if (!include_poor_fits) return table;
+  for (auto& row : table["rows"]) {
+    for (auto& [key, value] : row["values"].items()) {
+      if (!value.contains("with_poor_fits")) continue;
+      for (const char* field : {"mean", "sd", "n"}) value[field] = value["with_poor_fits"][field];
+      value["left_out"] = nlohmann::json::array();
+    }
+  }
+  return table;
 }
 
 std::string spec_json(const proto::JobSpec& spec) {
@@ -68,11 +157,14 @@ std::string spec_json(const proto::JobSpec& spec) {
 }
 
 nlohmann::json job_json(const proto::JobInfo& job, bool with_spec) {
+  nlohmann::json differs = nlohmann::json::object();
+  for (const auto& [field, value] : spec_differences(job.spec())) differs[field] = value;
   nlohmann::json out = {{"id", job.id()},
                         {"state", job.state()},
                         {"owner", job.owner()},
                         {"preset", job.spec().preset()},
                         {"spec_hash", job.spec_hash()},
+                        {"differs", differs},
                         {"progress", job.progress()},
                         {"stage", job.stage()},
                         {"error", job.error()},

@@ -13,11 +13,19 @@
 
 namespace pileflow::client {
 
-// Exit statuses of the daemon-facing commands.
+// Exit statuses of every pileflow command, one table (README.md, "Exit statuses").
 inline constexpr int kExitOk = 0;
-inline constexpr int kExitError = 1;        // refused request, bad input
-inline constexpr int kExitUnavailable = 2;  // no daemon answered
-inline constexpr int kExitJobFailed = 3;    // wait/watch: the job ended failed or cancelled
+inline constexpr int kExitFailed = 1;       // the work could not be done: I/O, gnuplot, no fit, daemon fault
+inline constexpr int kExitBadInput = 2;     // bad command line, spec key or value, preset, file
+inline constexpr int kExitJobFailed = 3;    // the job failed (blew up) or was cancelled
+inline constexpr int kExitNotFound = 4;     // no job with that id
+inline constexpr int kExitRefused = 5;      // not allowed: another owner's job, or not in that state
+inline constexpr int kExitUnavailable = 6;  // no daemon answered, or it refused the connection or key
+
+// The exit status for an error (the table above) and its one-line message on stderr,
+// prefixed "pileflow COMMAND: ".
+int exit_status_for(const std::exception& error);
+int report_error(const std::string& command, const std::exception& error);
 
 struct CommonOptions {
   ConnectionOptions connection;
@@ -31,9 +39,30 @@ struct CommonOptions {
 void add_common_options(CLI::App& command, CommonOptions& options);
 
 // Runs a command body, turning exceptions into a message on stderr and an exit status.
-void run_guarded(int& exit_code, const std::function<int()>& body);
+void run_guarded(int& exit_code, const std::function<int()>& body, const std::string& command = "");
 
 nlohmann::json fits_json(const proto::Result& result);
+
+// What a stored fit says about itself (its json field): whether a value came out, why
+// not, and its R². Stores without that detail count a fit as ok when its values are finite.
+struct FitStatus {
+  bool ok = false;
+  std::string note;
+  double r_squared = 0;
+  bool poor() const { return ok && r_squared < 0; }  // explains less than a constant would
+  // "" for a good fit, else "NOT FITTED: why" or "POOR FIT: R² = -0.09 < 0".
+  std::string flag() const;
+};
+FitStatus fit_status(const proto::Fit& fit);
+
+// The table's columns: key in the table JSON, title, and what it is.
+struct TableColumn {
+  std::string key, title, meaning;
+};
+const std::vector<TableColumn>& table_columns();
+// The table JSON with every value's mean, sd and n replaced by its with_poor_fits ones
+// (fits with R² < 0 averaged in too) where include_poor_fits.
+nlohmann::json table_with_choice(nlohmann::json table, bool include_poor_fits);
 nlohmann::json job_json(const proto::JobInfo& job, bool with_spec);
 nlohmann::json event_json(const proto::Event& event);
 std::string event_line(const proto::Event& event);

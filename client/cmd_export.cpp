@@ -1,8 +1,12 @@
 // pileflow export / plot: a job's stored files, and PNG plots of them (drawn by gnuplot).
+#include <fcntl.h>
 #include <spawn.h>
+#include <unistd.h>
 #include <sys/wait.h>
 
+#include <algorithm>
 #include <cmath>
+#include <iterator>
 #include <filesystem>
 #include <fstream>
 #include <iostream>
@@ -69,16 +73,6 @@ struct Csv {
   }
 };
 
-double fit_value(const proto::Result& result, const std::string& fit, const std::string& parameter) {
-  for (const auto& f : result.fits()) {
-    if (f.name() != fit) continue;
-    for (const auto& p : f.parameters()) {
-      if (p.name() == parameter) return p.value();
-    }
-  }
-  return std::nan("");
-}
-
 std::string number(double v) {
   char buffer[40];
   std::snprintf(buffer, sizeof buffer, "%.10g", v);
@@ -97,6 +91,11 @@ fs::path write_files(const proto::Reply& reply, const fs::path& out) {
   }
   std::ofstream job(out / "job.json");
   job << job_json(reply.jobs(0), true).dump(2) << "\n";
+  // The run's summary, as `pileflow run --out` writes it.
+  if (const auto& summary = reply.jobs(0).result().summary_json(); !summary.empty()) {
+    const auto parsed = nlohmann::json::parse(summary, nullptr, false);
+    std::ofstream(out / "summary.json") << (parsed.is_discarded() ? summary : parsed.dump(2)) << "\n";
+  }
   return out;
 }
 
@@ -109,24 +108,36 @@ proto::Reply fetch_export(const CommonOptions& common, std::int64_t id) {
   return reply;
 }
 
+// gnuplot's own messages go to LOG beside the script, not to the terminal; a failure
+// quotes the end of it.
 void run_gnuplot(const fs::path& script) {
   const std::string program = "gnuplot";
   const std::string path = script.string();
+  const fs::path log = fs::path(script).replace_extension(".log");
   std::vector<char*> argv = {const_cast<char*>(program.c_str()), const_cast<char*>(path.c_str()), nullptr};
+  posix_spawn_file_actions_t actions;
+  posix_spawn_file_actions_init(&actions);
+  posix_spawn_file_actions_addopen(&actions, STDOUT_FILENO, log.c_str(), O_WRONLY | O_CREAT | O_TRUNC, 0644);
+  posix_spawn_file_actions_adddup2(&actions, STDOUT_FILENO, STDERR_FILENO);
   pid_t pid = 0;
-  if (posix_spawnp(&pid, program.c_str(), nullptr, nullptr, argv.data(), environ) != 0) {
-    throw std::runtime_error("cannot start gnuplot; install it (scripts/setup installs gnuplot-nox)");
-  }
+  const int spawned = posix_spawnp(&pid, program.c_str(), &actions, nullptr, argv.data(), environ);
+  posix_spawn_file_actions_destroy(&actions);
+  if (spawned != 0) throw std::runtime_error("cannot start gnuplot; install it (scripts/setup installs gnuplot-nox)");
   int status = 0;
   ::waitpid(pid, &status, 0);
   if (!WIFEXITED(status) || WEXITSTATUS(status) != 0) {
+    std::ifstream in(log);
+    std::string text((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
+    if (text.size() > 800) text = "..." + text.substr(text.size() - 800);
     throw std::runtime_error(
         "gnuplot failed on " + path +
-        (WIFEXITED(status) && WEXITSTATUS(status) == 127 ? " (gnuplot not found; scripts/setup installs gnuplot-nox)" : ""));
+        (WIFEXITED(status) && WEXITSTATUS(status) == 127 ? " (gnuplot not found; scripts/setup installs gnuplot-nox)"
+                                                         : ": " + text));
   }
 }
 
-// Whitespace data files with blank-line separated blocks, one block per series.
+// Whitespace data files with blank-line separated blocks, one block per series; blocks
+// without a finite point are dropped (gnuplot would warn about them).
 class DataFile {
  public:
   explicit DataFile(fs::path path) : path_(std::move(path)) {}
@@ -134,28 +145,49 @@ class DataFile {
     for (double v : values) {
       if (!std::isfinite(v)) return;
     }
+    if (blocks_.empty()) next_block("");
     std::string line;
     for (double v : values) line += number(v) + " ";
-    text_ += line + "\n";
+    blocks_.back().text += line + "\n";
+    ++blocks_.back().points;
     ++points_;
   }
-  void next_block(const std::string& title) {
-    if (!titles_.empty()) text_ += "\n\n";
-    titles_.push_back(title);
-  }
+  void next_block(const std::string& title) { blocks_.push_back({title, "", 0}); }
   std::size_t points() const { return points_; }
-  const std::vector<std::string>& titles() const { return titles_; }
+  // Titles of the blocks that hold points, in index order of the saved file.
+  std::vector<std::string> titles() const {
+    std::vector<std::string> out;
+    for (const auto& b : blocks_) {
+      if (b.points > 0) out.push_back(b.title);
+    }
+    return out;
+  }
   const fs::path& path() const { return path_; }
-  void save() const { std::ofstream(path_) << text_; }
+  void save() const {
+    std::ofstream file(path_);
+    bool first = true;
+    for (const auto& b : blocks_) {
+      if (b.points == 0) continue;
+      file << (first ? "" : "\n\n") << b.text;
+      first = false;
+    }
+  }
 
  private:
+  struct Block {
+    std::string title, text;
+    std::size_t points;
+  };
   fs::path path_;
-  std::string text_;
-  std::vector<std::string> titles_;
+  std::vector<Block> blocks_;
   std::size_t points_ = 0;
 };
 
-std::string quoted(const std::string& s) { return "'" + s + "'"; }
+std::string quoted(const std::string& s) {
+  std::string out = "'";
+  for (char c : s) out += c == '\'' ? std::string("''") : std::string(1, c);
+  return out + "'";
+}
 
 // Numbers in titles and legends: four significant digits.
 std::string label(double v) {
@@ -164,14 +196,78 @@ std::string label(double v) {
   return buffer;
 }
 
-std::string header(const fs::path& png, const std::string& title, const std::string& x, const std::string& y) {
-  return "set output " + quoted(png.string()) + "\nset title " + quoted(title) + "\nset xlabel " + quoted(x) +
-         "\nset ylabel " + quoted(y) + "\nunset key\nset key top left\n";
+// A time in a legend: as many decimals as the smallest gap between the times shown needs
+// (0.041 s: two), at most three, never exponents; a time within a thousandth of that gap
+// of 0 reads 0.
+std::string time_label(double t, double gap) {
+  int decimals = 0;
+  while (decimals < 3 && gap < std::pow(10.0, -decimals) * 0.999) ++decimals;
+  if (std::fabs(t) < 1e-3 * std::max(gap, 1e-9)) t = 0;
+  char buffer[40];
+  std::snprintf(buffer, sizeof buffer, "t = %.*f s", decimals, t);
+  return buffer;
 }
 
-std::vector<std::string> plot_job(const proto::Reply& reply, const fs::path& out) {
+// The smallest gap between consecutive times (1 for fewer than two).
+double smallest_gap(const std::vector<double>& times) {
+  double gap = 1.0;
+  bool first = true;
+  for (std::size_t i = 1; i < times.size(); ++i) {
+    const double d = std::fabs(times[i] - times[i - 1]);
+    if (d > 0 && (first || d < gap)) gap = d, first = false;
+  }
+  return gap;
+}
+
+std::string header(const fs::path& png, const std::string& title, const std::string& x, const std::string& y) {
+  return "set output " + quoted(png.string()) + "\nset title " + quoted(title) + "\nset xlabel " + quoted(x) +
+         "\nset ylabel " + quoted(y) + "\nset key below\n";
+}
+
+struct FitView {
+  double value = std::nan("");
+  double error = std::nan("");
+  double r_squared = std::nan("");
+  std::uint32_t points = 0;
+  FitStatus status;
+  bool found = false;
+};
+
+FitView fit_view(const proto::Result& result, const std::string& fit, const std::string& parameter) {
+  FitView view;
+  for (const auto& f : result.fits()) {
+    if (f.name() != fit) continue;
+    view.found = true;
+    view.status = fit_status(f);
+    view.r_squared = f.r_squared();
+    view.points = f.points_used();
+    for (const auto& p : f.parameters()) {
+      if (p.name() == parameter) view.value = p.value(), view.error = p.std_error();
+    }
+  }
+  return view;
+}
+
+// "c = 0.0835 ± 0.0041, R² = 0.93, 12 points" for a legend, with the flag of a poor fit.
+std::string fit_text(const std::string& name, const FitView& fit) {
+  std::string text = name + " = " + label(fit.value) + " ± " + label(fit.error) + ", R² = " + label(fit.r_squared) +
+                     ", " + std::to_string(fit.points) + " points";
+  if (fit.status.poor()) text += " (POOR FIT: R² < 0)";
+  return text;
+}
+
+// Fewer points than this and no fit: the plot says nothing and is skipped.
+constexpr std::size_t kMinPlotPoints = 3;
+
+struct Plots {
+  std::vector<std::string> png;
+  std::vector<std::pair<std::string, std::string>> skipped;  // name, why
+};
+
+Plots plot_job(const proto::Reply& reply, const fs::path& out) {
   const auto& job = reply.jobs(0);
   const auto& result = job.result();
+  const std::string of_job = ", job " + std::to_string(job.id());
   const Csv measurements = Csv::parse(reply.files().at("measurements.csv"));
   const int slope = measurements.column("slope"), v_bar = measurements.column("v_bar_mm_s"),
             v_t0 = measurements.column("v_t0_mm_s"), h = measurements.column("h_mm"), h_s = measurements.column("h_s_mm");
@@ -187,70 +283,111 @@ std::vector<std::string> plot_job(const proto::Reply& reply, const fs::path& out
   for (auto* data : {&bulk, &surface, &layer}) data->save();
 
   const double v_vib = job.spec().amplitude_mm() * 2.0 * std::numbers::pi * job.spec().frequency_hz();
-  const double c = fit_value(result, "ndt_bulk", "c"), mu = fit_value(result, "ndt_bulk", "mu");
-  const double c0 = fit_value(result, "ndt_surface", "c0"), a = fit_value(result, "layer", "a");
+  const FitView c = fit_view(result, "ndt_bulk", "c"), mu_fit = fit_view(result, "ndt_bulk", "mu");
+  const FitView c0 = fit_view(result, "ndt_surface", "c0"), a = fit_view(result, "layer", "a");
+  const double mu = mu_fit.value;
   auto ndt = [&](double coefficient) {
     return number(coefficient) + "*" + number(v_vib) + "/" + number(mu) + "**2 * x/(1-(x/" + number(mu) +
            ")**2)";
   };
-  std::string script = "set terminal pngcairo noenhanced size 900,640\nset grid\n";
-  std::vector<std::string> pngs;
+  std::string script = "set terminal pngcairo noenhanced size 1000,640\nset grid\n";
+  Plots plots;
   auto add = [&](const std::string& name) {
-    pngs.push_back((out / name).string());
+    plots.png.push_back((out / name).string());
     return out / name;
   };
-  const bool have_mu = std::isfinite(mu) && mu > 0;
-  if (bulk.points() > 0) {
-    script += header(add("v_bar_vs_slope.png"), "depth-averaged velocity, job " + std::to_string(job.id()),
-                     "slope |grad h|", "v_bar (mm/s)");
-    script += "plot " + quoted(bulk.path().string()) + " using 1:2 with points pt 7 title 'measured'";
-    if (std::isfinite(c) && have_mu) {
-      script += ", [0:" + number(0.98 * mu) + "] " + ndt(c) + " with lines lw 2 title 'NDT c=" + label(c) +
-                " mu=" + label(mu) + "'";
+  const bool have_mu = c.status.ok && std::isfinite(mu) && mu > 0;
+  double largest_slope = 0;
+  for (const auto& row : measurements.rows) {
+    const double v = row[static_cast<std::size_t>(slope)];
+    if (std::isfinite(v)) largest_slope = std::max(largest_slope, v);
+  }
+  // x from 0 to a quarter past the largest measured slope (short of mu, where the model
+  // diverges), y from 0: the data and the fit where there is data.
+  const double x_max = have_mu ? std::min(0.98 * mu, 1.25 * largest_slope) : 1.25 * largest_slope;
+  const std::string slope_axes =
+      (x_max > 0 ? "set xrange [0:" + number(x_max) + "]\n" : std::string("set xrange [0:*]\n")) + "set yrange [0:*]\n";
+  // A scatter with its fit; skipped where it has too few points and no fit to show.
+  auto slope_plot = [&](const std::string& name, const DataFile& data, const std::string& title,
+                        const std::string& y, bool fitted, const std::string& curve, const std::string& fit_label,
+                        const std::string& why_not) {
+    if (data.points() == 0 || (data.points() < kMinPlotPoints && !fitted)) {
+      plots.skipped.emplace_back(name, std::to_string(data.points()) + " points" +
+                                           (fitted ? "" : ", no fit" + (why_not.empty() ? "" : " (" + why_not + ")")));
+      return;
     }
-    script += "\n";
-  }
-  if (surface.points() > 0) {
-    script += header(add("surface_velocity_vs_slope.png"), "surface velocity, job " + std::to_string(job.id()),
-                     "slope |grad h|", "v_t0 (mm/s)");
-    script += "plot " + quoted(surface.path().string()) + " using 1:2 with points pt 7 title 'measured'";
-    if (std::isfinite(c0) && have_mu) {
-      script += ", [0:" + number(0.98 * mu) + "] " + ndt(c0) + " with lines lw 2 title 'NDT c0=" + label(c0) + "'";
-    }
-    script += "\n";
-  }
-  if (layer.points() > 0) {
-    script += header(add("h_s_over_h_vs_slope.png"), "fluidised layer, job " + std::to_string(job.id()),
-                     "slope |grad h|", "h_s / h");
-    script += "plot " + quoted(layer.path().string()) + " using 1:2 with points pt 7 title 'measured'";
-    if (std::isfinite(a)) script += ", " + number(a) + "*x with lines lw 2 title 'a=" + label(a) + "'";
-    script += "\n";
-  }
+    script += header(add(name), title + of_job + (fitted ? "" : " - NOT FITTED: " + why_not), "slope |grad h|", y);
+    script += slope_axes + "plot " + quoted(data.path().string()) + " using 1:2 with points pt 7 title " +
+              quoted("measured (" + std::to_string(data.points()) + ")");
+    if (fitted) script += ", " + curve + " with lines lw 2 title " + quoted(fit_label);
+    script += "\nset autoscale\n";
+  };
+  slope_plot("v_bar_vs_slope.png", bulk, "depth-averaged velocity", "v_bar (mm/s)", have_mu,
+             "[0:" + number(x_max) + "] " + ndt(c.value),
+             "NDT " + fit_text("c", c) + ", mu = " + label(mu) + " ± " + label(mu_fit.error), c.status.flag());
+  slope_plot("surface_velocity_vs_slope.png", surface, "surface velocity", "v_t0 (mm/s)",
+             have_mu && c0.status.ok, "[0:" + number(x_max) + "] " + ndt(c0.value), "NDT " + fit_text("c0", c0),
+             !c0.status.ok ? c0.status.flag() : "no mu");
+  slope_plot("h_s_over_h_vs_slope.png", layer, "fluidised layer", "h_s / h", a.status.ok, number(a.value) + "*x",
+             fit_text("a", a), a.status.flag());
 
   if (auto it = reply.files().find("velocity_profiles.csv"); it != reply.files().end()) {
     const Csv profiles = Csv::parse(it->second);
     const auto r = static_cast<std::size_t>(profiles.column("r_mm")), t = static_cast<std::size_t>(profiles.column("t_a_s"));
     const auto depth = static_cast<std::size_t>(profiles.column("depth_mm"));
     const auto velocity = static_cast<std::size_t>(profiles.column({"v_mm_s", "velocity_mm_s"}));
+    // One panel per radius; at most kCurves times in each, spread over the run.
+    constexpr std::size_t kCurves = 6;
+    std::map<double, std::map<double, std::vector<std::pair<double, double>>>> by_radius;
+    for (const auto& row : profiles.rows) by_radius[row[r]][row[t]].emplace_back(row[velocity], row[depth]);
     DataFile data(out / "velocity_profiles.dat");
-    std::pair<double, double> current{std::nan(""), std::nan("")};
-    for (const auto& row : profiles.rows) {
-      if (row[r] != current.first || row[t] != current.second) {
-        current = {row[r], row[t]};
-        data.next_block("r=" + label(row[r]) + " mm, t=" + label(row[t]) + " s");
+    std::vector<std::pair<double, std::vector<std::string>>> panels;  // radius, titles of its blocks
+    std::size_t block = 0;
+    std::string panel_script;
+    for (const auto& [radius, times] : by_radius) {
+      std::vector<double> keys;
+      for (const auto& [time, points] : times) keys.push_back(time);
+      std::vector<std::size_t> picks;
+      for (std::size_t k = 0; k < std::min(kCurves, keys.size()); ++k) {
+        const std::size_t pick = keys.size() <= kCurves ? k : k * (keys.size() - 1) / (kCurves - 1);
+        if (picks.empty() || picks.back() != pick) picks.push_back(pick);
       }
-      data.point({row[velocity], row[depth]});
+      std::vector<double> shown;
+      for (auto pick : picks) shown.push_back(keys[pick]);
+      const double gap = smallest_gap(shown);
+      std::vector<std::string> plotted;
+      for (auto pick : picks) {
+        const auto& points = times.at(keys[pick]);
+        std::size_t before = data.points();
+        data.next_block("");
+        for (const auto& [v, d] : points) data.point({v, d});
+        if (data.points() == before) continue;
+        plotted.push_back("index " + std::to_string(block++) + " using 1:2 with linespoints title " +
+                          quoted(time_label(keys[pick], gap)));
+      }
+      if (plotted.empty()) continue;
+      panel_script += "set title " + quoted("r = " + label(radius) + " mm" +
+                                            (keys.size() > kCurves ? " (" + std::to_string(plotted.size()) + " of " +
+                                                                         std::to_string(keys.size()) + " times)"
+                                                                   : "")) +
+                      "\nplot ";
+      for (std::size_t i = 0; i < plotted.size(); ++i) {
+        panel_script += std::string(i ? ", " : "") + quoted(data.path().string()) + " " + plotted[i];
+      }
+      panel_script += "\n";
+      panels.push_back({radius, plotted});
     }
     data.save();
-    if (data.points() > 0) {
-      script += header(add("velocity_profiles.png"), "velocity profiles, job " + std::to_string(job.id()),
-                       "outward velocity (mm/s)", "depth below the surface (mm)");
-      script += "set yrange [*:*] reverse\nplot ";
-      for (std::size_t i = 0; i < data.titles().size(); ++i) {
-        script += std::string(i ? ", " : "") + quoted(data.path().string()) + " index " + std::to_string(i) +
-                  " using 1:2 with linespoints title " + quoted(data.titles()[i]);
-      }
-      script += "\nset yrange [*:*] noreverse\n";
+    if (!panels.empty()) {
+      const fs::path png = add("velocity_profiles.png");
+      script += "set terminal pngcairo noenhanced size 1000," + std::to_string(160 + 320 * panels.size()) + "\n";
+      script += "set output " + quoted(png.string()) + "\nset xlabel 'outward velocity (mm/s)'\n"
+                "set ylabel 'depth below the surface (mm)'\nset key outside right top vertical\nset yrange [*:*] reverse\n";
+      script += "set multiplot layout " + std::to_string(panels.size()) + ",1 title " +
+                quoted("velocity profiles" + of_job) + "\n" + panel_script + "unset multiplot\n";
+      script += "set yrange [*:*] noreverse\nset terminal pngcairo noenhanced size 1000,640\n";
+    } else {
+      plots.skipped.emplace_back("velocity_profiles.png", "no velocity profile has a point");
     }
   }
 
@@ -265,36 +402,39 @@ std::vector<std::string> plot_job(const proto::Reply& reply, const fs::path& out
     if (auto settled = reply.files().find("settled_profile.csv"); settled != reply.files().end()) {
       std::istringstream settled_in(settled->second);
       const auto before = analysis::read_lab_profiles(settled_in, "settled_profile.csv");
-      if (!before.series.h_mm.empty()) snapshot("settled", before.series.h_mm.front());
+      if (!before.series.h_mm.empty()) snapshot("settled, before shaking", before.series.h_mm.front());
     }
     // Up to six frames spread over the run, first and last included.
     constexpr std::size_t kSnapshots = 6;
     const std::size_t frames = lab.series.t_s.size();
-    std::size_t previous = frames;
+    std::vector<std::size_t> picks;
     for (std::size_t k = 0; k < kSnapshots && frames > 0; ++k) {
       const std::size_t frame = k * (frames - 1) / (kSnapshots - 1);
-      if (frame == previous) continue;
-      previous = frame;
-      snapshot("t=" + label(lab.series.t_s[frame]) + " s", lab.series.h_mm[frame]);
+      if (picks.empty() || picks.back() != frame) picks.push_back(frame);
     }
+    std::vector<double> shown;
+    for (auto frame : picks) shown.push_back(lab.series.t_s[frame]);
+    const double gap = smallest_gap(shown);
+    for (auto frame : picks) snapshot(time_label(lab.series.t_s[frame], gap), lab.series.h_mm[frame]);
     data.save();
     if (data.points() > 0) {
-      script += header(add("profiles.png"), "surface profiles, job " + std::to_string(job.id()), "r (mm)", "h (mm)");
-      script += "set key top right\nplot ";
-      for (std::size_t i = 0; i < data.titles().size(); ++i) {
+      script += header(add("profiles.png"), "surface profiles" + of_job, "r (mm)", "h (mm)");
+      script += "set key outside right top vertical\nplot ";
+      const auto titles = data.titles();
+      for (std::size_t i = 0; i < titles.size(); ++i) {
         script += std::string(i ? ", " : "") + quoted(data.path().string()) + " index " + std::to_string(i) +
-                  " using 1:2 with lines lw 2 title " + quoted(data.titles()[i]);
+                  " using 1:2 with lines lw 2 title " + quoted(titles[i]);
       }
       script += "\n";
     }
   }
-  if (pngs.empty()) {
+  if (plots.png.empty()) {
     throw std::runtime_error("job " + std::to_string(job.id()) + " stored nothing to plot (no measurements or profiles)");
   }
   const fs::path script_path = out / "plot.gp";
   std::ofstream(script_path) << script;
   run_gnuplot(script_path);
-  return pngs;
+  return plots;
 }
 
 std::vector<std::string> plot_table(const nlohmann::json& table, const std::string& value, const fs::path& out) {
@@ -311,6 +451,7 @@ std::vector<std::string> plot_table(const nlohmann::json& table, const std::stri
   }
   int index = 0;
   std::string tics;
+  std::size_t single = 0;
   for (const auto& row : table["rows"]) {
     const std::string key = row["key"][field].get<std::string>();
     const double x = numeric ? std::strtod(key.c_str(), nullptr) : index;
@@ -318,7 +459,14 @@ std::vector<std::string> plot_table(const nlohmann::json& table, const std::stri
     ++index;
     if (!row["values"].contains(value)) continue;
     const auto& v = row["values"][value];
-    data.point({x, v["mean"].get<double>(), v["sd"].is_null() ? 0.0 : v["sd"].get<double>()});
+    if (v["mean"].is_null()) continue;
+    // Several fits: their sd; one: the fit's own standard error (0 where it has none).
+    const auto n = v["n"].get<double>();
+    double error = 0.0;
+    if (!v["sd"].is_null()) error = v["sd"].get<double>();
+    else if (v.contains("fit_error") && !v["fit_error"].is_null()) error = v["fit_error"].get<double>();
+    single += n < 2 ? 1 : 0;
+    data.point({x, v["mean"].get<double>(), error, n, static_cast<double>(row["count"].get<int>())});
   }
   if (data.points() == 0) {
     throw std::runtime_error("no succeeded job has a value for " + value +
@@ -326,10 +474,13 @@ std::vector<std::string> plot_table(const nlohmann::json& table, const std::stri
   }
   data.save();
   const fs::path png = out / ("table_" + value + "_by_" + field + ".png");
-  std::string script = "set terminal pngcairo noenhanced size 900,640\nset grid\nset offsets graph 0.05, graph 0.05, graph 0.05, graph 0.05\n";
+  std::string script = "set terminal pngcairo noenhanced size 1000,640\nset grid\nset offsets graph 0.08, graph 0.08, graph 0.1, graph 0.1\n";
   if (!numeric) script += "set xtics (" + tics + ")\n";
-  script += header(png, value + " against " + field + " (mean ± sd over replicates)", field, value);
-  script += "plot " + quoted(data.path().string()) + " using 1:2:3 with yerrorbars pt 7 title " + quoted(value) + "\n";
+  script += header(png, value + " against " + field + ": mean ± sd over the fits, n beside each point", field, value);
+  script += "plot " + quoted(data.path().string()) + " using 1:2:3 with yerrorbars pt 7 title " +
+            quoted(single > 0 ? "n >= 2: ± sd; n = 1: ± its fit's error" : "± sd over replicates") + ", " +
+            quoted(data.path().string()) +
+            " using 1:2:(sprintf('n=%d/%d', int($4), int($5))) with labels offset char 0,1.2 notitle\n";
   const fs::path script_path = out / ("table_" + value + "_by_" + field + ".gp");
   std::ofstream(script_path) << script;
   run_gnuplot(script_path);
@@ -341,6 +492,7 @@ struct ExportOptions {
   std::int64_t id = 0;
   std::string out;
   bool table = false;
+  bool include_poor_fits = false;
   std::string by, value = "ndt_bulk.c", preset;
 };
 
@@ -358,6 +510,7 @@ void register_export(CLI::App& app, int& exit_code) {
       nlohmann::json files = nlohmann::json::array();
       for (const auto& [name, content] : reply.files()) files.push_back((out / name).string());
       files.push_back((out / "job.json").string());
+      if (fs::exists(out / "summary.json")) files.push_back((out / "summary.json").string());
       if (options->common.json) {
         std::cout << nlohmann::json{{"id", options->id}, {"files", files}}.dump() << "\n";
       } else {
@@ -377,17 +530,20 @@ void register_plot(CLI::App& app, int& exit_code) {
   command->add_option("--by", options->by, "with --table: the spec field on the x axis");
   command->add_option("--value", options->value, "with --table: the plotted value")->capture_default_str();
   command->add_option("--preset", options->preset, "with --table: only jobs built from this preset");
+  command->add_flag("--include-poor-fits", options->include_poor_fits, "with --table: average fits with R² < 0 too");
   add_common_options(*command, options->common);
   command->callback([options, &exit_code] {
     run_guarded(exit_code, [&] {
       std::vector<std::string> pngs;
+      std::vector<std::pair<std::string, std::string>> skipped;
       if (options->table) {
         if (options->by.empty()) throw std::invalid_argument("plot --table needs --by FIELD");
         Connection connection(options->common.resolved());
         proto::Request request;
         request.mutable_table()->add_by(options->by);
         request.mutable_table()->set_preset(options->preset);
-        const auto table = nlohmann::json::parse(connection.call(request).table_json());
+        const auto table = table_with_choice(nlohmann::json::parse(connection.call(request).table_json()),
+                                             options->include_poor_fits);
         const fs::path out = options->out.empty() ? fs::path("table") : fs::path(options->out);
         fs::create_directories(out);
         pngs = plot_table(table, options->value, out);
@@ -396,12 +552,17 @@ void register_plot(CLI::App& app, int& exit_code) {
         const auto reply = fetch_export(options->common, options->id);
         const fs::path out = options->out.empty() ? fs::path("job-" + std::to_string(options->id)) : fs::path(options->out);
         write_files(reply, out);
-        pngs = plot_job(reply, out);
+        auto plots = plot_job(reply, out);
+        pngs = std::move(plots.png);
+        skipped = std::move(plots.skipped);
       }
       if (options->common.json) {
-        std::cout << nlohmann::json{{"png", pngs}}.dump() << "\n";
+        nlohmann::json not_drawn = nlohmann::json::array();
+        for (const auto& [name, why] : skipped) not_drawn.push_back({{"png", name}, {"why", why}});
+        std::cout << nlohmann::json{{"png", pngs}, {"skipped", not_drawn}}.dump() << "\n";
       } else {
         for (const auto& png : pngs) std::cout << png << "\n";
+        for (const auto& [name, why] : skipped) std::cout << "skipped " << name << ": " << why << "\n";
       }
       return kExitOk;
     });

@@ -118,7 +118,7 @@ const RegisterCommand kPlan([](CLI::App& app, int& exit_code) {
   CLI::App* cmd = app.add_subcommand("plan", "estimated wall time and error of each fidelity for a job, "
                                              "and the cheapest that meets a tolerance");
   cmd->add_option("--preset", args->preset, preset_help())->required();
-  cmd->add_option("--set", args->assignments, "override a JobSpec field: key=value (laboratory units)");
+  cmd->add_option("--set", args->assignments, "override a JobSpec field: key=value (laboratory units; `pileflow presets NAME` lists every key, its value and unit)");
   cmd->add_option("--tolerance", args->tolerance, "largest acceptable relative error")->capture_default_str();
   cmd->add_option("--quantity", args->quantity,
                   "what the question is about: profile (h(r,t), L2), c or mu (fitted)")
@@ -128,12 +128,8 @@ const RegisterCommand kPlan([](CLI::App& app, int& exit_code) {
   cmd->callback([args, &exit_code] {
     try {
       exit_code = plan_command(*args);
-    } catch (const job::SpecError& e) {
-      std::cerr << "pileflow plan: " << e.what() << "\n";
-      exit_code = 2;
     } catch (const std::exception& e) {
-      std::cerr << "pileflow plan: " << e.what() << "\n";
-      exit_code = 1;
+      exit_code = report_error("plan", e);
     }
   });
 });

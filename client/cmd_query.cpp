@@ -2,12 +2,15 @@
 #include <cstdio>
 #include <iomanip>
 #include <iostream>
+#include <map>
 #include <memory>
 #include <sstream>
 #include <thread>
 
 #include "client/cmd_common.h"
 #include "client/command.h"
+#include "client/spec_fields.h"
+#include "core/job/spec.h"
 
 namespace pileflow::client {
 namespace {
@@ -47,43 +50,64 @@ void register_ping(CLI::App& app, int& exit_code) {
 struct ListOptions {
   CommonOptions common;
   std::string state, owner, preset;
+  std::vector<std::string> where;
   std::uint32_t limit = 0;
   std::int64_t before = 0;
 };
 
 void register_ls(CLI::App& app, int& exit_code) {
   auto options = std::make_shared<ListOptions>();
-  auto* command = app.add_subcommand("ls", "list jobs, newest first");
+  auto* command = app.add_subcommand("ls", "list jobs, newest first, with the spec fields that differ from the preset");
   command->add_option("--state", options->state, "queued, running, succeeded, failed or cancelled");
   command->add_option("--owner", options->owner, "only this owner's jobs");
   command->add_option("--preset", options->preset, "only jobs built from this preset");
+  command->add_option("--where", options->where, "only jobs whose spec field has this value: key=value (repeatable)");
   command->add_option("--limit", options->limit, "jobs per page (default 50)");
   command->add_option("--before", options->before, "page on: jobs with ids below this");
   add_common_options(*command, options->common);
   command->callback([options, &exit_code] {
     run_guarded(exit_code, [&] {
+      std::vector<std::pair<std::string, std::string>> where;
+      for (const auto& condition : options->where) {
+        const auto eq = condition.find('=');
+        if (eq == std::string::npos || eq == 0) throw job::SpecError("--where", condition, "key=value");
+        where.emplace_back(condition.substr(0, eq), condition.substr(eq + 1));
+        spec_matches(proto::JobSpec(), where.back().first, where.back().second);  // refuse unknown keys early
+      }
       Connection connection(options->common.resolved());
-      proto::Request request;
-      auto* list = request.mutable_list();
-      list->set_state(options->state);
-      list->set_owner(options->owner);
-      list->set_preset(options->preset);
-      list->set_limit(options->limit);
-      list->set_before_id(options->before);
-      const auto reply = connection.call(request);
+      const std::uint32_t page = options->limit > 0 ? options->limit : 50;
+      std::vector<proto::JobInfo> jobs;
+      // Without --where one page; with it, page on until a page's worth matches.
+      for (std::int64_t before = options->before;;) {
+        proto::Request request;
+        auto* list = request.mutable_list();
+        list->set_state(options->state);
+        list->set_owner(options->owner);
+        list->set_preset(options->preset);
+        list->set_limit(page);
+        list->set_before_id(before);
+        const auto reply = connection.call(request);
+        for (const auto& job : reply.jobs()) {
+          bool keep = jobs.size() < page;
+          for (const auto& [field, value] : where) keep = keep && spec_matches(job.spec(), field, value);
+          if (keep) jobs.push_back(job);
+          before = job.id();
+        }
+        if (where.empty() || jobs.size() >= page || reply.jobs_size() < static_cast<int>(page)) break;
+      }
       if (options->common.json) {
-        nlohmann::json jobs = nlohmann::json::array();
-        for (const auto& job : reply.jobs()) jobs.push_back(job_json(job, false));
-        std::cout << jobs.dump() << "\n";
+        nlohmann::json out = nlohmann::json::array();
+        for (const auto& job : jobs) out.push_back(job_json(job, false));
+        std::cout << out.dump() << "\n";
         return kExitOk;
       }
       std::cout << std::left << std::setw(7) << "ID" << std::setw(11) << "STATE" << std::setw(12) << "OWNER"
-                << std::setw(10) << "PRESET" << std::setw(9) << "PROGRESS" << std::setw(18) << "SPEC" << "ERROR\n";
-      for (const auto& job : reply.jobs()) {
+                << std::setw(10) << "PRESET" << std::setw(10) << "PROGRESS" << "DIFFERS FROM PRESET / ERROR\n";
+      for (const auto& job : jobs) {
         std::cout << std::left << std::setw(7) << job.id() << std::setw(11) << job.state() << std::setw(12)
-                  << job.owner() << std::setw(10) << job.spec().preset() << std::setw(9)
-                  << (fixed(100.0 * job.progress(), 0) + "%") << std::setw(18) << job.spec_hash() << job.error()
-                  << "\n";
+                  << job.owner() << std::setw(10) << job.spec().preset() << std::setw(10)
+                  << (fixed(100.0 * job.progress(), 0) + "%") << differences_text(job.spec())
+                  << (job.error().empty() ? "" : "  error: " + job.error()) << "\n";
       }
       return kExitOk;
     });
@@ -93,6 +117,7 @@ void register_ls(CLI::App& app, int& exit_code) {
 void print_job(const proto::JobInfo& job) {
   std::cout << "job " << job.id() << "  " << job.state() << "  owner " << job.owner() << "  preset "
             << job.spec().preset() << "  spec " << job.spec_hash() << "\n";
+  std::cout << "  differs from the preset: " << differences_text(job.spec()) << "\n";
   std::cout << "  progress " << fixed(100.0 * job.progress(), 1) << "%" << (job.stage().empty() ? "" : " (" + job.stage() + ")")
             << ", attempts " << job.attempts() << "\n";
   if (!job.error().empty()) std::cout << "  error: " << job.error() << "\n";
@@ -101,11 +126,19 @@ void print_job(const proto::JobInfo& job) {
   std::cout << "  state_hash " << r.state_hash() << ", repose slope " << general(r.repose_slope()) << ", grains "
             << r.grains_initial() << " (" << r.grains_removed() << " removed), wall " << general(r.wall_s()) << " s\n";
   for (const auto& fit : r.fits()) {
+    const FitStatus status = fit_status(fit);
     std::cout << "  fit " << std::left << std::setw(18) << fit.name();
+    if (!status.ok) {
+      std::cout << " " << status.flag() << "  (" << fit.points_used() << " points used, " << fit.points_refused()
+                << " refused)\n";
+      continue;
+    }
     for (const auto& p : fit.parameters()) {
       std::cout << " " << p.name() << " = " << general(p.value()) << " ± " << general(p.std_error());
     }
-    std::cout << "  (" << fit.points_used() << " points, R² " << general(fit.r_squared()) << ")\n";
+    std::cout << "  (" << fit.points_used() << " points, R² " << general(fit.r_squared()) << ")";
+    if (status.poor()) std::cout << "  " << status.flag();
+    std::cout << "\n";
   }
 }
 
@@ -186,12 +219,8 @@ void register_events(CLI::App& app, int& exit_code) {
 struct TableOptions {
   CommonOptions common;
   std::string by, preset;
+  bool include_poor_fits = false;
 };
-
-// The columns a person usually compares; the JSON form has every fitted value.
-const std::vector<std::pair<std::string, std::string>> kTableColumns = {
-    {"ndt_bulk.c", "c"},         {"ndt_bulk.mu", "mu"}, {"ndt_bulk_mu_fixed.c", "c(mu=tan)"},
-    {"ndt_surface.c0", "c0"},    {"layer.a", "a"},      {"repose_slope", "repose"}};
 
 std::vector<std::string> split_commas(const std::string& text) {
   std::vector<std::string> items;
@@ -203,37 +232,109 @@ std::vector<std::string> split_commas(const std::string& text) {
   return items;
 }
 
-void print_table(const nlohmann::json& table) {
+std::size_t display_width(const std::string& s) {
+  std::size_t n = 0;
+  for (unsigned char c : s) n += (c & 0xC0) != 0x80 ? 1 : 0;  // UTF-8: count code points (±, ²)
+  return n;
+}
+
+// One table cell: "mean ± sd [n]" over several fits, "value ± err* [1]" for one (its own
+// standard error), "[n/N]" where fewer than the group's N jobs gave a value, "-" for none.
+std::string table_cell(const nlohmann::json& value, std::size_t jobs) {
+  const std::size_t n = value["n"].get<std::size_t>();
+  std::string count = n == jobs ? "[" + std::to_string(n) + "]" : "[" + std::to_string(n) + "/" + std::to_string(jobs) + "]";
+  if (n == 0 || value["mean"].is_null()) return "- " + count;
+  std::string text = general(value["mean"].get<double>());
+  if (!value["sd"].is_null()) {
+    text += " ± " + general(value["sd"].get<double>());
+  } else if (value.contains("fit_error") && !value["fit_error"].is_null()) {
+    text += " ± " + general(value["fit_error"].get<double>()) + "*";
+  }
+  return text + " " + count;
+}
+
+// Why each fit that is not in a mean is out: R² < 0 (from the table) or the fit's own
+// note (from the job), at most kMaxNotes lines.
+std::vector<std::string> left_out_notes(const nlohmann::json& table, Connection& connection) {
+  constexpr std::size_t kMaxNotes = 20;
+  std::vector<std::string> notes;
+  std::size_t more = 0;
+  std::map<std::int64_t, proto::JobInfo> jobs;
+  auto fit_of = [&](std::int64_t id, const std::string& fit) -> std::string {
+    auto it = jobs.find(id);
+    if (it == jobs.end()) it = jobs.emplace(id, show_job(connection, id)).first;
+    for (const auto& f : it->second.result().fits()) {
+      if (f.name() == fit) return fit_status(f).flag();
+    }
+    return "NOT FITTED: the job stored no " + fit + " fit";
+  };
+  for (const auto& row : table["rows"]) {
+    for (const auto& column : table_columns()) {
+      if (column.key == "repose_slope") continue;
+      // A value no job of the row has: every job's fit failed.
+      const nlohmann::json none = {{"left_out", nlohmann::json::array()}, {"failed", row["jobs"]}};
+      const auto& value = row["values"].contains(column.key) ? row["values"][column.key] : none;
+      const std::string fit = column.key.substr(0, column.key.find('.'));
+      for (const auto& entry : value["left_out"]) {
+        if (notes.size() >= kMaxNotes) { ++more; continue; }
+        char buffer[160];
+        std::snprintf(buffer, sizeof buffer, "job %lld %s = %s: R² = %.3g < 0, left out of the mean",
+                      static_cast<long long>(entry["job"].get<std::int64_t>()), column.title.c_str(),
+                      general(entry["value"].get<double>()).c_str(), entry["r_squared"].get<double>());
+        notes.emplace_back(buffer);
+      }
+      for (const auto& id : value["failed"]) {
+        if (notes.size() >= kMaxNotes) { ++more; continue; }
+        notes.push_back("job " + std::to_string(id.get<std::int64_t>()) + " " + column.title + ": " +
+                        fit_of(id.get<std::int64_t>(), fit));
+      }
+    }
+  }
+  if (more > 0) notes.push_back("... and " + std::to_string(more) + " more (pileflow table --json lists them all)");
+  return notes;
+}
+
+std::string table_legend() {
+  std::string text = "Columns:\n  n          succeeded jobs in the row\n";
+  for (const auto& column : table_columns()) {
+    text += "  " + column.title + std::string(11 - std::min<std::size_t>(10, column.title.size()), ' ') +
+            column.meaning + " (" + column.key + ")\n";
+  }
+  text +=
+      "Cells: mean ± sd [k] over the k fits averaged (replicates); value ± err* [1]: a single fit and its own\n"
+      "standard error; [k/n]: only k of the row's n jobs are averaged, the others' fits failed or had R² < 0\n"
+      "(R² < 0 fits are left out unless --include-poor-fits); - : no value.\n";
+  return text;
+}
+
+void print_table(const nlohmann::json& table, const std::vector<std::string>& notes) {
   std::vector<std::vector<std::string>> cells;
   std::vector<std::string> header;
   for (const auto& field : table["by"]) header.push_back(field.get<std::string>());
   header.push_back("n");
-  for (const auto& [key, title] : kTableColumns) header.push_back(title);
+  for (const auto& column : table_columns()) header.push_back(column.title);
   cells.push_back(header);
   for (const auto& row : table["rows"]) {
     std::vector<std::string> line;
     for (const auto& field : table["by"]) line.push_back(row["key"][field.get<std::string>()].get<std::string>());
-    line.push_back(std::to_string(row["count"].get<int>()));
-    for (const auto& [key, title] : kTableColumns) {
-      if (!row["values"].contains(key)) {
-        line.push_back("-");
+    const std::size_t jobs = row["count"].get<std::size_t>();
+    line.push_back(std::to_string(jobs));
+    for (const auto& column : table_columns()) {
+      if (!row["values"].contains(column.key)) {
+        line.push_back(column.key == "repose_slope" ? "-" : "- [0/" + std::to_string(jobs) + "]");
         continue;
       }
-      const auto& value = row["values"][key];
-      std::string text = general(value["mean"].get<double>());
-      if (!value["sd"].is_null()) text += " ± " + general(value["sd"].get<double>());
-      line.push_back(text);
+      line.push_back(table_cell(row["values"][column.key], jobs));
     }
     cells.push_back(line);
   }
   std::vector<std::size_t> width(header.size(), 0);
-  auto display_width = [](const std::string& s) {
-    std::size_t n = 0;
-    for (unsigned char c : s) n += (c & 0xC0) != 0x80 ? 1 : 0;  // UTF-8: count code points (±)
-    return n;
-  };
   for (const auto& line : cells) {
     for (std::size_t i = 0; i < line.size(); ++i) width[i] = std::max(width[i], display_width(line[i]));
+  }
+  if (table["by"].empty() && !table["rows"].empty()) {
+    std::cout << "all " << table["rows"][0]["count"].get<std::size_t>()
+              << " succeeded jobs averaged in one row (--by FIELD[,FIELD] groups them, e.g. --by restitution)\n";
   }
   for (const auto& line : cells) {
     for (std::size_t i = 0; i < line.size(); ++i) {
@@ -241,26 +342,39 @@ void print_table(const nlohmann::json& table) {
     }
     std::cout << "\n";
   }
-  if (table["rows"].empty()) std::cout << "(no succeeded jobs yet)\n";
+  if (table["rows"].empty()) {
+    std::cout << "(no succeeded jobs yet)\n";
+    return;
+  }
+  if (!notes.empty()) {
+    std::cout << "Not in the means:\n";
+    for (const auto& note : notes) std::cout << "  " << note << "\n";
+  }
+  std::cout << "\n" << table_legend();
 }
 
 void register_table(CLI::App& app, int& exit_code) {
   auto options = std::make_shared<TableOptions>();
   auto* command = app.add_subcommand("table", "fitted parameters grouped by spec fields: mean ± sd over replicates");
-  command->add_option("--by", options->by, "spec fields to group by, e.g. restitution,amplitude_mm");
+  command->add_option("--by", options->by, "spec fields to group by, e.g. restitution,amplitude_mm "
+                                           "(without it every succeeded job is averaged into one row)");
   command->add_option("--preset", options->preset, "only jobs built from this preset");
+  command->add_flag("--include-poor-fits", options->include_poor_fits,
+                    "average fits with R² < 0 too (left out by default)");
   add_common_options(*command, options->common);
+  command->footer(table_legend());
   command->callback([options, &exit_code] {
     run_guarded(exit_code, [&] {
       Connection connection(options->common.resolved());
       proto::Request request;
       for (const auto& field : split_commas(options->by)) request.mutable_table()->add_by(field);
       request.mutable_table()->set_preset(options->preset);
-      const auto table = nlohmann::json::parse(connection.call(request).table_json());
+      const auto table = table_with_choice(nlohmann::json::parse(connection.call(request).table_json()),
+                                           options->include_poor_fits);
       if (options->common.json) {
         std::cout << table.dump() << "\n";
       } else {
-        print_table(table);
+        print_table(table, left_out_notes(table, connection));
       }
       return kExitOk;
     });

@@ -44,7 +44,7 @@ struct RunArgs {
 
 std::string read_file(const std::string& path) {
   std::ifstream in(path, std::ios::binary);
-  if (!in) throw std::runtime_error("cannot read " + path);
+  if (!in) throw std::invalid_argument("cannot read " + path);
   std::ostringstream s;
   s << in.rdbuf();
   return s.str();
@@ -68,20 +68,34 @@ proto::JobSpec build_spec(const RunArgs& args) {
   return spec;
 }
 
-void print_human(const nlohmann::json& s) {
+void print_human(const nlohmann::json& s, const proto::Result& result) {
   std::printf("model %s, %dD: %s grains, %s removed, repose slope %s\n", s.value("model", "").c_str(),
               s.value("dimension", 0), s["grains_initial"].dump().c_str(), s["grains_removed"].dump().c_str(),
               s["repose_slope"].dump().c_str());
   std::printf("%s steps, %.3f s simulated in %.2f s wall (%.3g grain-steps/s), state %s\n",
               s["steps"].dump().c_str(), s.value("simulated_s", 0.0), s.value("wall_s", 0.0),
               s.value("grain_steps_per_s", 0.0), s.value("state_hash", "").c_str());
-  std::printf("%-10s %14s %14s\n", "parameter", "value", "std error");
-  for (const char* name : {"c", "mu", "c0", "a"}) {
-    const auto& f = s["fits"];
-    auto show = [&](const std::string& key) {
-      return f.contains(key) && f[key].is_number() ? f[key].get<double>() : std::nan("");
-    };
-    std::printf("%-10s %14.5g %14.5g\n", name, show(name), show(std::string(name) + "_err"));
+  // Each fit's values with their standard errors, points and R², or why it gave none.
+  std::printf("%-18s %-10s %12s %12s %7s %8s\n", "fit", "parameter", "value", "std error", "points", "R²");
+  for (const auto& fit : result.fits()) {
+    const FitStatus status = fit_status(fit);
+    if (!status.ok) {
+      std::printf("%-18s %s\n", fit.name().c_str(), status.flag().c_str());
+      continue;
+    }
+    for (const auto& p : fit.parameters()) {
+      std::printf("%-18s %-10s %12.5g %12.5g %7u %8.3g%s\n", fit.name().c_str(), p.name().c_str(), p.value(),
+                  p.std_error(), fit.points_used(), fit.r_squared(), status.poor() ? "  POOR FIT: R² < 0" : "");
+    }
+  }
+  if (s.contains("mass_balance") && s["mass_balance"].is_object()) {
+    const auto& m = s["mass_balance"];
+    const double mismatch = m.value("relative_mismatch", std::nan(""));
+    std::printf("mass balance: the profile ends %+.1f %% of its starting volume away from a pile of constant packing "
+                "(packing fraction %.3g -> %.3g: %s under vibration); the fluxes from the profile include that\n",
+                100.0 * mismatch, m.value("packing_fraction_start", std::nan("")),
+                m.value("packing_fraction_end", std::nan("")),
+                mismatch > 0 ? "the pile dilated" : mismatch < 0 ? "the pile compacted" : "unchanged");
   }
 }
 
@@ -156,6 +170,12 @@ int run_job_command(const RunArgs& args) {
     out.summary["calibrated_from"] = {{"source", calibration->source}, {"fit", calibration->fit},
                                       {"c", calibration->c}, {"mu", calibration->mu}};
   }
+  // "files" lists what was written: nothing without --out, else the outputs and summary.json.
+  if (args.out_dir.empty()) {
+    out.summary["files"] = nlohmann::json::array();
+  } else {
+    out.summary["files"].push_back("summary.json");
+  }
   write_outputs(args.out_dir, out.files);
   if (!args.out_dir.empty()) {
     server::write_file_atomically(fs::path(args.out_dir) / "summary.json", out.summary.dump(2) + "\n");
@@ -167,7 +187,7 @@ int run_job_command(const RunArgs& args) {
       std::printf("calibrated from %s (%s fit): c = %.5g, mu = %.5g\n", calibration->source.c_str(),
                   calibration->fit.c_str(), calibration->c, calibration->mu);
     }
-    print_human(out.summary);
+    print_human(out.summary, out.result);
     if (!args.out_dir.empty()) std::printf("outputs in %s\n", args.out_dir.c_str());
   }
   return 0;
@@ -178,7 +198,7 @@ const RegisterCommand kRun([](CLI::App& app, int& exit_code) {
   CLI::App* cmd = app.add_subcommand("run", "run one job (or a scene) in this process, without a daemon");
   cmd->add_option("--preset", args->preset, preset_help());
   cmd->add_option("--spec", args->spec_file, "a JobSpec as JSON (instead of a preset)");
-  cmd->add_option("--set", args->assignments, "override a JobSpec field: key=value (laboratory units)");
+  cmd->add_option("--set", args->assignments, "override a JobSpec field: key=value (laboratory units; `pileflow presets NAME` lists every key, its value and unit)");
   cmd->add_option("--scene", args->scene, "run an explicit scene file (core units) instead of a job");
   cmd->add_option("--out", args->out_dir, "write the output files into this directory");
   cmd->add_option("--threads", args->threads, "worker threads (the result does not depend on it)")
@@ -194,15 +214,8 @@ const RegisterCommand kRun([](CLI::App& app, int& exit_code) {
   cmd->callback([args, &exit_code] {
     try {
       exit_code = args->scene.empty() ? run_job_command(*args) : run_scene_command(*args);
-    } catch (const job::SpecError& e) {
-      std::cerr << "pileflow run: " << e.what() << "\n";
-      exit_code = 2;
-    } catch (const dem::BlowUp& e) {
-      std::cerr << "pileflow run: " << e.what() << "\n";
-      exit_code = 3;
     } catch (const std::exception& e) {
-      std::cerr << "pileflow run: " << e.what() << "\n";
-      exit_code = 1;
+      exit_code = report_error("run", e);
     }
   });
 });

@@ -22,7 +22,7 @@ struct SubmitOptions {
 };
 
 void add_spec_options(CLI::App& command, SubmitOptions& options, const std::string& set_help) {
-  command.add_option("--preset", options.preset, "preset to start from (small-2d, small-3d, paper-2d, paper-3d)");
+  command.add_option("--preset", options.preset, preset_help());
   command.add_option("--spec", options.spec_file, "JobSpec as JSON (field names of pileflow.proto)");
   command.add_option("--set", options.sets, set_help)->allow_extra_args(false);
   command.add_flag("--force", options.force, "run again even if an identical job exists");
@@ -116,7 +116,7 @@ std::vector<proto::JobSpec> sweep_specs(const SubmitOptions& options) {
 void register_submit(CLI::App& app, int& exit_code) {
   auto options = std::make_shared<SubmitOptions>();
   auto* command = app.add_subcommand("submit", "queue a job on pileflowd");
-  add_spec_options(*command, *options, "override a spec field: key=value (repeatable)");
+  add_spec_options(*command, *options, "override a spec field: key=value (repeatable; `pileflow presets NAME` lists every key, its value and unit)");
   command->callback([options, &exit_code] {
     run_guarded(exit_code, [&] {
       const auto spec = spec_from_options(options->preset, options->spec_file, options->sets);

@@ -6,6 +6,7 @@
 #include <cstdio>
 #include <cstdlib>
 #include <cstring>
+#include <thread>
 #include <vector>
 
 namespace pileflow::client {
@@ -57,19 +58,19 @@ void Connection::open() {
   close();
   socket_.emplace(context_, zmq::socket_type::req);
   socket_->set(zmq::sockopt::linger, 0);
+  int events = ZMQ_EVENT_CONNECTED | ZMQ_EVENT_CONNECT_RETRIED;
   if (keys_) {
     socket_->set(zmq::sockopt::curve_serverkey, server_public_key_);
     socket_->set(zmq::sockopt::curve_publickey, keys_->public_key);
     socket_->set(zmq::sockopt::curve_secretkey, keys_->secret_key);
-    const std::string address = "inproc://pileflow-monitor-" + std::to_string(++opened_);
-    if (zmq_socket_monitor(socket_->handle(), address.c_str(),
-                           ZMQ_EVENT_HANDSHAKE_FAILED_AUTH | ZMQ_EVENT_HANDSHAKE_FAILED_PROTOCOL) != 0) {
-      throw zmq::error_t();
-    }
-    monitor_.emplace(context_, zmq::socket_type::pair);
-    monitor_->set(zmq::sockopt::linger, 0);
-    monitor_->connect(address);
+    events |= ZMQ_EVENT_HANDSHAKE_FAILED_AUTH | ZMQ_EVENT_HANDSHAKE_FAILED_PROTOCOL;
   }
+  // The monitor tells a refused connection (nothing listens: fail fast) from a slow daemon.
+  const std::string address = "inproc://pileflow-monitor-" + std::to_string(++opened_);
+  if (zmq_socket_monitor(socket_->handle(), address.c_str(), events) != 0) throw zmq::error_t();
+  monitor_.emplace(context_, zmq::socket_type::pair);
+  monitor_->set(zmq::sockopt::linger, 0);
+  monitor_->connect(address);
   socket_->connect(options_.endpoint);
 }
 
@@ -79,17 +80,25 @@ void Connection::close() {
   socket_.reset();
 }
 
-bool Connection::authentication_refused() {
-  if (!monitor_) return false;
+Connection::SocketEvent Connection::socket_event() {
+  SocketEvent seen = SocketEvent::none;
+  if (!monitor_) return seen;
   zmq::message_t event;
   while (monitor_->recv(event, zmq::recv_flags::dontwait)) {
     std::uint16_t kind = 0;
     if (event.size() >= sizeof kind) std::memcpy(&kind, event.data(), sizeof kind);
     zmq::message_t address;
     if (event.more()) (void)monitor_->recv(address, zmq::recv_flags::dontwait);
-    if (kind == ZMQ_EVENT_HANDSHAKE_FAILED_AUTH || kind == ZMQ_EVENT_HANDSHAKE_FAILED_PROTOCOL) return true;
+    if (kind == ZMQ_EVENT_HANDSHAKE_FAILED_AUTH || kind == ZMQ_EVENT_HANDSHAKE_FAILED_PROTOCOL) {
+      return SocketEvent::authentication_refused;
+    }
+    if (kind == ZMQ_EVENT_CONNECTED) {
+      connected_once_ = true;
+      seen = SocketEvent::connected;
+    }
+    if (kind == ZMQ_EVENT_CONNECT_RETRIED && seen != SocketEvent::connected) seen = SocketEvent::refused;
   }
-  return false;
+  return seen;
 }
 
 proto::Reply Connection::call(proto::Request request) {
@@ -98,13 +107,15 @@ proto::Reply Connection::call(proto::Request request) {
   std::string bytes;
   request.SerializeToString(&bytes);
   const auto timeout = std::chrono::duration_cast<std::chrono::milliseconds>(options_.reply_timeout);
+  int refusals = 0;
   for (int attempt = 1; attempt <= options_.attempts; ++attempt) {
     if (!socket_) open();
     socket_->send(zmq::buffer(bytes), zmq::send_flags::none);
     std::vector<zmq::pollitem_t> items = {{socket_->handle(), 0, ZMQ_POLLIN, 0}};
     if (monitor_) items.push_back({monitor_->handle(), 0, ZMQ_POLLIN, 0});
     const auto deadline = std::chrono::steady_clock::now() + timeout;
-    while (std::chrono::steady_clock::now() < deadline) {
+    bool refused = false;
+    while (std::chrono::steady_clock::now() < deadline && !refused) {
       const auto left = std::chrono::duration_cast<std::chrono::milliseconds>(deadline - std::chrono::steady_clock::now());
       zmq::poll(items, std::max(left, std::chrono::milliseconds(1)));
       if (items[0].revents & ZMQ_POLLIN) {
@@ -117,14 +128,31 @@ proto::Reply Connection::call(proto::Request request) {
         if (reply.code() != proto::OK) throw RequestRefused(reply.code(), reply.message());
         return reply;
       }
-      if (monitor_ && (items[1].revents & ZMQ_POLLIN) && authentication_refused()) {
-        close();
-        throw DaemonUnavailable("pileflowd at " + options_.endpoint +
-                                " refused our CURVE key: ask its admin to add your public key (" + options_.key +
-                                ".public) to the users file, and check --server-key");
+      if (monitor_ && (items[1].revents & ZMQ_POLLIN)) {
+        const SocketEvent event = socket_event();
+        if (event == SocketEvent::authentication_refused) {
+          close();
+          throw DaemonUnavailable("pileflowd at " + options_.endpoint +
+                                  " refused our CURVE key: ask its admin to add your public key (" + options_.key +
+                                  ".public) to the users file, and check --server-key");
+        }
+        // Nothing listens there. Before this client ever reached a daemon that means none
+        // runs: stop after a short pause per try. After it, the daemon may be restarting,
+        // so the try waits its whole timeout for it to come back.
+        refused = event == SocketEvent::refused && !connected_once_;
       }
     }
     close();  // a REQ socket that missed its reply cannot send again: reopen it
+    if (refused) {
+      ++refusals;
+      if (attempt < options_.attempts) std::this_thread::sleep_for(kRefusedPause);
+    }
+  }
+  if (refusals == options_.attempts) {
+    throw DaemonUnavailable("nothing listens at " + options_.endpoint + " (connection refused, " +
+                            std::to_string(options_.attempts) +
+                            " tries): is it running? Start it with `pileflowd`, or point --endpoint / "
+                            "PILEFLOW_ENDPOINT at it");
   }
   std::string hint = keys_ ? "; if it requires CURVE keys, check --key and --server-key"
                            : "; if it requires CURVE keys, pass --key and --server-key";

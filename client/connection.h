@@ -1,7 +1,8 @@
 #pragma once
 // The client's side of the protocol: one request, one reply, Lazy-Pirate style. Each try
 // waits a bounded time; after a timeout the socket is closed and reopened and the request
-// sent again, a bounded number of times, then a DaemonUnavailable says what to do.
+// sent again, a bounded number of times, then a DaemonUnavailable says what to do. A
+// refused connection (nothing listens on the port) ends a try at once.
 #include <chrono>
 #include <memory>
 #include <optional>
@@ -56,8 +57,12 @@ class Connection {
  private:
   void open();
   void close();
-  // True when the CURVE handshake was refused by the server's ZAP handler.
-  bool authentication_refused();
+  enum class SocketEvent { none, connected, refused, authentication_refused };
+  // Drains the socket monitor: the CURVE handshake refused by the server's ZAP handler, a
+  // connection made, or a connection refused (retried without having connected).
+  SocketEvent socket_event();
+  // Between tries after a refused connection.
+  static constexpr std::chrono::milliseconds kRefusedPause{150};
 
   ConnectionOptions options_;
   std::optional<server::KeyPair> keys_;
@@ -66,6 +71,7 @@ class Connection {
   std::optional<zmq::socket_t> socket_;
   std::optional<zmq::socket_t> monitor_;
   int opened_ = 0;
+  bool connected_once_ = false;  // this client has reached a daemon at least once
 };
 
 // Who this client says it is when the daemon does not authenticate: PILEFLOW_USER, USER,

@@ -2,6 +2,7 @@
 #include <exception>
 #include <iostream>
 
+#include "client/cmd_common.h"
 #include "client/command.h"
 
 namespace pileflow::client {
@@ -19,10 +20,10 @@ int main(int argc, char** argv) {
   try {
     app.parse(argc, argv);
   } catch (const CLI::ParseError& e) {
-    return app.exit(e);
+    // --help and --version exit 0; every other parse error is bad input (cmd_common.h).
+    return app.exit(e) == 0 ? pileflow::client::kExitOk : pileflow::client::kExitBadInput;
   } catch (const std::exception& e) {
-    std::cerr << "pileflow: " << e.what() << "\n";
-    return 1;
+    return pileflow::client::report_error("", e);
   }
   return exit_code;
 }

@@ -422,7 +422,7 @@ void Store::load_fit_rows_locked(const std::vector<std::int64_t>& missing) {
   // One pass in job order over the jobs from the first missing one on: a job's spec is
   // parsed once, at its first fit row.
   auto select = db_.prepare(
-      "SELECT j.id, j.spec, r.repose_slope, f.fit, f.parameter, f.value "
+      "SELECT j.id, j.spec, r.repose_slope, f.fit, f.parameter, f.value, f.std_error, f.r_squared "
       "FROM jobs j JOIN results r ON r.job_id = j.id "
       "LEFT JOIN fits f ON f.job_id = j.id AND f.value IS NOT NULL "
       "WHERE j.state = 'succeeded' AND j.id >= ?1 ORDER BY j.id");
@@ -440,7 +440,13 @@ void Store::load_fit_rows_locked(const std::vector<std::int64_t>& missing) {
       row->spec.ParseFromString(select.column_blob(1));
       row->repose_slope = select.column_is_null(2) ? std::nan("") : select.column_double(2);
     }
-    if (!select.column_is_null(3)) row->values[select.column_text(3) + "." + select.column_text(4)] = select.column_double(5);
+    if (!select.column_is_null(3)) {
+      const std::string key = select.column_text(3) + "." + select.column_text(4);
+      row->values[key] = select.column_double(5);
+      auto& quality = row->quality[key];
+      if (!select.column_is_null(6)) quality.std_error = select.column_double(6);
+      if (!select.column_is_null(7)) quality.r_squared = select.column_double(7);
+    }
   }
   keep();
 }

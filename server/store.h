@@ -4,6 +4,7 @@
 // mutex: the poll loop and the workers share it.
 #include <cstdint>
 #include <filesystem>
+#include <limits>
 #include <map>
 #include <memory>
 #include <mutex>
@@ -42,6 +43,13 @@ struct FitRow {
   proto::JobSpec spec;
   double repose_slope = 0;
   std::map<std::string, double> values;  // "ndt_bulk.c" -> value
+  // Per value, its fit's standard error and R² (NaN where not stored): the table says
+  // how sure each number is and leaves out fits that explain less than nothing.
+  struct Quality {
+    double std_error = std::numeric_limits<double>::quiet_NaN();
+    double r_squared = std::numeric_limits<double>::quiet_NaN();
+  };
+  std::map<std::string, Quality> quality;
 };
 
 enum class CancelOutcome { cancelled, running, already_finished };

@@ -1,6 +1,8 @@
 #include "server/table.h"
 
+#include <algorithm>
 #include <cmath>
+#include <limits>
 #include <cstdio>
 #include <map>
 #include <numbers>
@@ -15,17 +17,48 @@ namespace {
 
 using google::protobuf::FieldDescriptor;
 
+nlohmann::json finite_or_null(double v) { return std::isfinite(v) ? nlohmann::json(v) : nlohmann::json(nullptr); }
+
+// Mean, sample standard deviation (null below two) and count.
+nlohmann::json spread(const std::vector<double>& samples) {
+  const double n = static_cast<double>(samples.size());
+  double sum = 0;
+  for (double x : samples) sum += x;
+  const double mean = sum / n;
+  double squares = 0;
+  for (double x : samples) squares += (x - mean) * (x - mean);
+  nlohmann::json out = {{"mean", samples.empty() ? nlohmann::json(nullptr) : nlohmann::json(mean)},
+                        {"n", samples.size()}};
+  out["sd"] = samples.size() > 1 ? nlohmann::json(std::sqrt(squares / (n - 1))) : nlohmann::json(nullptr);
+  return out;
+}
+
 struct Accumulator {
   std::vector<double> samples;
-  nlohmann::json summary() const {
-    const double n = static_cast<double>(samples.size());
-    double sum = 0;
-    for (double x : samples) sum += x;
-    const double mean = sum / n;
-    double squares = 0;
-    for (double x : samples) squares += (x - mean) * (x - mean);
-    nlohmann::json out = {{"mean", mean}, {"n", samples.size()}};
-    out["sd"] = samples.size() > 1 ? nlohmann::json(std::sqrt(squares / (n - 1))) : nlohmann::json(nullptr);
+  std::vector<double> with_poor;   // samples and the left-out values
+  std::vector<double> std_errors;  // of the averaged fits, where finite
+  double r_squared_min = std::numeric_limits<double>::quiet_NaN();
+  std::vector<std::int64_t> averaged;
+  nlohmann::json left_out = nlohmann::json::array();  // [{"job", "value", "r_squared"}]
+
+  nlohmann::json summary(const std::vector<std::int64_t>& group_jobs) const {
+    nlohmann::json out = spread(samples);
+    out["with_poor_fits"] = spread(with_poor);
+    double error_sum = 0;
+    for (double e : std_errors) error_sum += e;
+    out["fit_error"] = std_errors.empty() ? nlohmann::json(nullptr)
+                                          : nlohmann::json(error_sum / static_cast<double>(std_errors.size()));
+    out["r_squared_min"] = finite_or_null(r_squared_min);
+    out["left_out"] = left_out;
+    // Jobs of the group with no value here: their fit gave none (failed).
+    std::vector<std::int64_t> present = averaged;
+    for (const auto& entry : left_out) present.push_back(entry["job"].get<std::int64_t>());
+    std::sort(present.begin(), present.end());
+    nlohmann::json failed = nlohmann::json::array();
+    for (auto job : group_jobs) {
+      if (!std::binary_search(present.begin(), present.end(), job)) failed.push_back(job);
+    }
+    out["failed"] = failed;
     return out;
   }
 };
@@ -106,9 +139,30 @@ nlohmann::json fit_table(const std::vector<std::shared_ptr<const FitRow>>& rows,
     group.key = key;
     group.jobs.push_back(row.job_id);
     for (const auto& [name, value] : row.values) {
-      if (std::isfinite(value)) group.values[name].samples.push_back(value);
+      if (!std::isfinite(value)) continue;
+      Accumulator& accumulator = group.values[name];
+      FitRow::Quality quality;
+      if (auto q = row.quality.find(name); q != row.quality.end()) quality = q->second;
+      accumulator.with_poor.push_back(value);
+      // A fit with R² < 0 explains less than a constant would: left out of the mean (it
+      // is in with_poor_fits).
+      if (std::isfinite(quality.r_squared) && quality.r_squared < 0) {
+        accumulator.left_out.push_back({{"job", row.job_id}, {"value", value}, {"r_squared", quality.r_squared}});
+        continue;
+      }
+      accumulator.samples.push_back(value);
+      accumulator.averaged.push_back(row.job_id);
+      if (std::isfinite(quality.std_error)) accumulator.std_errors.push_back(quality.std_error);
+      if (std::isfinite(quality.r_squared) &&
+          !(quality.r_squared >= accumulator.r_squared_min)) {  // also replaces the NaN start
+        accumulator.r_squared_min = quality.r_squared;
+      }
     }
-    if (std::isfinite(row.repose_slope)) group.values["repose_slope"].samples.push_back(row.repose_slope);
+    if (std::isfinite(row.repose_slope)) {
+      group.values["repose_slope"].samples.push_back(row.repose_slope);
+      group.values["repose_slope"].with_poor.push_back(row.repose_slope);
+      group.values["repose_slope"].averaged.push_back(row.job_id);
+    }
   }
   nlohmann::json out = {{"by", by}, {"rows", nlohmann::json::array()}};
   for (const auto& [key, group] : groups) {
@@ -116,7 +170,7 @@ nlohmann::json fit_table(const std::vector<std::shared_ptr<const FitRow>>& rows,
     row["key"] = nlohmann::json::object();
     for (std::size_t i = 0; i < by.size(); ++i) row["key"][by[i]] = key[i];
     row["values"] = nlohmann::json::object();
-    for (const auto& [name, accumulator] : group.values) row["values"][name] = accumulator.summary();
+    for (const auto& [name, accumulator] : group.values) row["values"][name] = accumulator.summary(group.jobs);
     out["rows"].push_back(std::move(row));
   }
   return out;

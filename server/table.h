@@ -16,7 +16,12 @@ namespace pileflow::server {
 std::string spec_field_text(const proto::JobSpec& spec, const std::string& field);
 
 // {"by": [...], "rows": [{"key": {field: text}, "count": n, "jobs": [ids],
-//   "values": {"ndt_bulk.c": {"mean": m, "sd": s, "n": k}, ...}}]} ordered by key.
+//   "values": {"ndt_bulk.c": {"mean": m, "sd": s, "n": k, "fit_error": mean standard error of
+//   the k fits, "r_squared_min": lowest R² among them, "left_out": [{"job", "value",
+//   "r_squared"}], "failed": [ids of the group's jobs whose fit gave no value]}, ...}}]}
+// ordered by key. n counts the averaged fits; a fit with R² < 0 is listed in left_out
+// instead; "with_poor_fits": {"mean", "sd", "n"} averages those too. mean is null when
+// nothing was averaged.
 nlohmann::json fit_table(const std::vector<std::shared_ptr<const FitRow>>& rows, const std::vector<std::string>& by);
 
 }  // namespace pileflow::server

@@ -105,6 +105,18 @@ LabProfiles read_lab_profiles(std::istream& in, const std::string& source) {
   number_key("repose_slope", h.repose_slope, true);
   number_key("disk_radius_mm", h.disk_radius_mm, true);
   if (keys.count("first_pixel_r_mm")) number_key("first_pixel_r_mm", h.first_pixel_r_mm, false);
+  if (keys.count("flux_window_s")) number_key("flux_window_s", h.flux_window_s, true);
+  if (keys.count("slope_half_window_mm")) number_key("slope_half_window_mm", h.slope_half_window_mm, true);
+  if (keys.count("analysis_r_mm")) {
+    const auto& [text, at] = keys.at("analysis_r_mm");
+    for (const auto& cell : split_cells(text)) {
+      double r = 0;
+      if (!parse_number(cell, r) || !(r > 0.0) || !std::isfinite(r)) {
+        fail(at, "header key 'analysis_r_mm': '" + text + "' is not a comma-separated list of positive radii in mm");
+      }
+      h.analysis_r_mm.push_back(r);
+    }
+  }
 
   // Column line: t_s,h_0,...,h_{N-1}.
   const std::vector<std::string> names = split_cells(line);
@@ -161,6 +173,16 @@ std::string write_lab_profiles(const LabProfiles& profiles) {
   key("grain_diameter_mm", number_text(h.grain_diameter_mm));
   key("repose_slope", number_text(h.repose_slope));
   key("disk_radius_mm", number_text(h.disk_radius_mm));
+  if (!h.analysis_r_mm.empty()) {
+    std::string radii;
+    for (double r : h.analysis_r_mm) {
+      if (!radii.empty()) radii += ',';
+      radii += number_text(r);
+    }
+    key("analysis_r_mm", radii);
+  }
+  if (h.flux_window_s > 0) key("flux_window_s", number_text(h.flux_window_s));
+  if (h.slope_half_window_mm > 0) key("slope_half_window_mm", number_text(h.slope_half_window_mm));
   out += "t_s";
   for (std::size_t i = 0; i < profiles.series.grid.size; ++i) out += ",h_" + std::to_string(i);
   out += "\n";

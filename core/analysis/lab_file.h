@@ -3,6 +3,7 @@
 #include <istream>
 #include <stdexcept>
 #include <string>
+#include <vector>
 
 #include "core/analysis/frame.h"
 
@@ -18,6 +19,11 @@ struct LabHeader {
   double grain_diameter_mm = 0.0;
   double repose_slope = 0.0;
   double disk_radius_mm = 0.0;
+  // Optional: the analysis parameters of the job that wrote a simulated file, so that
+  // `pileflow analyze --job-parameters` can repeat the job's own analysis.
+  std::vector<double> analysis_r_mm{};  // empty: not in the file
+  double flux_window_s = 0.0;         // 0: not in the file
+  double slope_half_window_mm = 0.0;  // 0: not in the file
 };
 
 struct LabProfiles {

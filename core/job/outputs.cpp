@@ -24,6 +24,9 @@ analysis::LabHeader header_of(const proto::JobSpec& spec, double repose_slope) {
   h.grain_diameter_mm = spec.grain_diameter_mm();
   h.repose_slope = repose_slope;
   h.disk_radius_mm = spec.disk_radius_mm();
+  h.analysis_r_mm = analysis_radii_mm(spec);  // the job's own analysis, for analyze --job-parameters
+  h.flux_window_s = spec.flux_window_s();
+  h.slope_half_window_mm = spec.slope_half_window_mm();
   return h;
 }
 

@@ -1,5 +1,6 @@
 #include "core/job/spec.h"
 
+#include <algorithm>
 #include <charconv>
 #include <cmath>
 #include <cstdio>
@@ -43,6 +44,22 @@ void require_range(const std::string& field, double v, double lo, double hi,
                           format_number(hi) + (hi_open ? ")" : "]");
     throw SpecError(field, format_number(v), allowed);
   }
+}
+
+// Levenshtein distance: how many single-letter edits turn a into b.
+std::size_t edit_distance(const std::string& a, const std::string& b) {
+  std::vector<std::size_t> row(b.size() + 1);
+  for (std::size_t j = 0; j <= b.size(); ++j) row[j] = j;
+  for (std::size_t i = 1; i <= a.size(); ++i) {
+    std::size_t diagonal = row[0];
+    row[0] = i;
+    for (std::size_t j = 1; j <= b.size(); ++j) {
+      const std::size_t above = row[j];
+      row[j] = std::min({row[j] + 1, row[j - 1] + 1, diagonal + (a[i - 1] == b[j - 1] ? 0 : 1)});
+      diagonal = above;
+    }
+  }
+  return row[b.size()];
 }
 
 proto::JobSpec base_spec() {
@@ -140,11 +157,17 @@ void set_field(proto::JobSpec& spec, const std::string& key, const std::string& 
   const auto* descriptor = spec.GetDescriptor();
   const FieldDescriptor* field = descriptor->FindFieldByName(key);
   if (field == nullptr) {
-    std::string allowed;
+    std::string allowed, nearest;
+    std::size_t best = std::string::npos;
     for (int i = 0; i < descriptor->field_count(); ++i) {
-      allowed += (i ? ", " : "") + descriptor->field(i)->name();
+      const std::string& name = descriptor->field(i)->name();
+      allowed += (i ? ", " : "") + name;
+      const std::size_t distance = edit_distance(key, name);
+      if (distance < best) best = distance, nearest = name;
     }
-    throw SpecError("key", key, "one of " + allowed);
+    // A key a few letters off (restitusion) is probably a typo of the nearest field.
+    const std::string hint = best <= std::max<std::size_t>(2, key.size() / 4) ? " (did you mean " + nearest + "?)" : "";
+    throw SpecError("key", key + hint, "one of " + allowed);
   }
   const auto* reflection = spec.GetReflection();
   if (field->is_repeated()) {

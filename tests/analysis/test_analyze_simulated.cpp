@@ -149,6 +149,31 @@ TEST(AnalyzeSimulated, DemJobFileGivesTheJobsOwnCWithRefusalsAndWarnings) {
   EXPECT_NEAR(j["c"].get<double>(), fits["c_mu_fixed"].get<double>(), 1e-9 * fits["c_mu_fixed"].get<double>());
   EXPECT_EQ(j["points_used"].get<std::size_t>(), fits["ndt_bulk_mu_fixed_points_used"].get<std::size_t>());
   EXPECT_DOUBLE_EQ(j["mu"].get<double>(), summary["repose_slope"].get<double>());
+
+  // The file's header carries the job's analysis parameters: --job-parameters repeats the
+  // job's analysis without retyping them, and gives the same c.
+  const auto same = shell(kPileflow + " analyze " + (dir.path / "job" / "profiles.csv").string() +
+                          " --json --job-parameters");
+  ASSERT_EQ(same.status, 0) << same.out;
+  const auto k = nlohmann::json::parse(same.out);
+  EXPECT_NEAR(k["c"].get<double>(), fits["c_mu_fixed"].get<double>(), 1e-9 * fits["c_mu_fixed"].get<double>());
+  EXPECT_EQ(k["parameters"]["radii_from"], "the job's, from the file header");
+  EXPECT_DOUBLE_EQ(k["parameters"]["slope_half_window_mm"].get<double>(), slope_half_window);
+  // Radii beyond the 10 mm disk are refused, naming the value and the allowed range.
+  const auto outside = shell(kPileflow + " analyze " + (dir.path / "job" / "profiles.csv").string() + " --r 5,15");
+  EXPECT_EQ(outside.status, 2) << outside.out;
+  EXPECT_NE(outside.out.find("--r 15 mm: outside the disk"), std::string::npos) << outside.out;
+  EXPECT_NE(outside.out.find("allowed 0 < r < 10"), std::string::npos) << outside.out;
+  // Without options: the study's radii scaled to this disk, said so, every row's c-fit
+  // fate given.
+  const auto plain = shell(kPileflow + " analyze " + (dir.path / "job" / "profiles.csv").string());
+  EXPECT_NE(plain.out.find("analysis: r = 1.25,3.75,6.25,8.75 mm (the study's 5, 15, 25, 35 mm scaled to R = 10 mm)"),
+            std::string::npos) << plain.out;
+  EXPECT_NE(plain.out.find("--job-parameters repeats it"), std::string::npos) << plain.out;
+  // The settled profile is one frame: refused with what it is for.
+  const auto settled = shell(kPileflow + " analyze " + (dir.path / "job" / "settled_profile.csv").string());
+  EXPECT_EQ(settled.status, 2) << settled.out;
+  EXPECT_NE(settled.out.find("the settled pile before shaking"), std::string::npos) << settled.out;
 }
 
 }  // namespace

@@ -23,7 +23,7 @@ TEST(Service, OnlyTheOwnerOrAnAdminMayCancel) {
   wait_for_event(daemon, running, "state", "running");
 
   const auto refused = daemon.client({"cancel", std::to_string(running)}, bob);
-  EXPECT_EQ(refused.exit_code, 1);
+  EXPECT_EQ(refused.exit_code, 5);  // refused (README.md, "Exit statuses")
   EXPECT_NE(refused.err.find("PERMISSION_DENIED"), std::string::npos) << refused.err;
   EXPECT_NE(refused.err.find("belongs to alice"), std::string::npos) << refused.err;
 
@@ -33,9 +33,9 @@ TEST(Service, OnlyTheOwnerOrAnAdminMayCancel) {
   const auto stopped = wait_for_job(daemon, running, std::chrono::seconds(60));
   EXPECT_EQ(stopped["state"], "cancelled");
   const auto again = daemon.client({"cancel", std::to_string(running)}, alice);
-  EXPECT_EQ(again.exit_code, 1);
+  EXPECT_EQ(again.exit_code, 5);
   EXPECT_NE(again.err.find("CONFLICT"), std::string::npos) << again.err;
-  EXPECT_EQ(daemon.client({"cancel", "4242"}, alice).exit_code, 1);
+  EXPECT_EQ(daemon.client({"cancel", "4242"}, alice).exit_code, 4);  // not found
   EXPECT_EQ(daemon.terminate(), 0);
 }
 
@@ -70,16 +70,16 @@ TEST(Service, CurveKeysDecideWhoConnectsAndWhoCancels) {
 
   // Not on the list, or no key at all: no answer, a clear message, a bounded wait.
   const auto stranger = daemon.client({"ping", "--timeout", "1", "--retries", "2"}, as("mallory"));
-  EXPECT_EQ(stranger.exit_code, 2);
+  EXPECT_EQ(stranger.exit_code, 6);  // no daemon would answer
   EXPECT_NE(stranger.err.find("refused our CURVE key"), std::string::npos) << stranger.err;
   const auto keyless = daemon.client({"ping", "--timeout", "0.5", "--retries", "2"});
-  EXPECT_EQ(keyless.exit_code, 2);
+  EXPECT_EQ(keyless.exit_code, 6);
   EXPECT_NE(keyless.err.find("no reply from pileflowd"), std::string::npos) << keyless.err;
 
   const std::int64_t id = daemon.client_json(kLongJob, as("alice"))["id"];
   EXPECT_EQ(daemon.client_json({"show", std::to_string(id)}, as("bob"))["owner"], "alice");
   const auto refused = daemon.client({"cancel", std::to_string(id)}, as("bob"));
-  EXPECT_EQ(refused.exit_code, 1);
+  EXPECT_EQ(refused.exit_code, 5);
   EXPECT_NE(refused.err.find("PERMISSION_DENIED"), std::string::npos) << refused.err;
   EXPECT_EQ(daemon.client({"cancel", std::to_string(id)}, as("carol")).exit_code, 0) << "an admin may cancel";
   EXPECT_EQ(wait_for_job(daemon, id, std::chrono::seconds(60), as("alice"))["state"], "cancelled");
@@ -112,7 +112,7 @@ TEST(Service, ClientSaysSoWhenNoDaemonRuns) {
   const auto result = run_program(build_path("pileflow"), {"ls", "--endpoint",
                                                            "tcp://127.0.0.1:" + std::to_string(free_loopback_port()),
                                                            "--timeout", "0.3", "--retries", "3"});
-  EXPECT_EQ(result.exit_code, 2);
+  EXPECT_EQ(result.exit_code, 6);
   EXPECT_NE(result.err.find("is it running?"), std::string::npos) << result.err;
   EXPECT_LT(std::chrono::steady_clock::now() - started, std::chrono::seconds(5));
 }

@@ -82,11 +82,11 @@ TEST(Service, EveryRefusedSpecValueIsAnsweredWithItsField) {
 
   // The client says the same before sending.
   const auto client = daemon.client({"submit", "--preset", "small-2d", "--set", "restitution=1.5"});
-  EXPECT_EQ(client.exit_code, 1);
+  EXPECT_EQ(client.exit_code, 2);  // bad input (README.md, "Exit statuses")
   EXPECT_NE(client.err.find("restitution"), std::string::npos);
   const auto unknown = daemon.client({"submit", "--preset", "small-2d", "--set", "no_such_field=1"});
-  EXPECT_EQ(unknown.exit_code, 1);
-  EXPECT_EQ(daemon.client({"submit", "--preset", "no-such-preset"}).exit_code, 1);
+  EXPECT_EQ(unknown.exit_code, 2);
+  EXPECT_EQ(daemon.client({"submit", "--preset", "no-such-preset"}).exit_code, 2);
   EXPECT_EQ(daemon.terminate(), 0);
   EXPECT_EQ(integrity_check(daemon.database()), "ok");
 }

@@ -114,7 +114,7 @@ TEST(Service, FailedJobKeepsTheDaemonServing) {
   EXPECT_FALSE(failed["error"].get<std::string>().empty());
   EXPECT_TRUE(has_event(daemon, id, "failure"));
   EXPECT_EQ(daemon.client({"ping"}).exit_code, 0);
-  EXPECT_EQ(daemon.client({"export", std::to_string(id)}).exit_code, 1);
+  EXPECT_EQ(daemon.client({"export", std::to_string(id)}).exit_code, 5);  // refused: the job failed
   EXPECT_EQ(daemon.terminate(), 0);
 }
 

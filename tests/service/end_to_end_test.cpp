@@ -1,6 +1,7 @@
 // submit -> watch -> results -> table -> export -> plot against a real pileflowd, in 2D and
 // 3D; identical specs; sweeps; fair share.
 #include <algorithm>
+#include <cstdlib>
 #include <filesystem>
 #include <fstream>
 
@@ -59,11 +60,31 @@ void end_to_end(const std::string& preset, const std::string& duration, std::siz
   for (const auto& png : plotted.json()["png"]) {
     EXPECT_GT(std::filesystem::file_size(png.get<std::string>()), 1000u) << png;
   }
-  EXPECT_GE(plotted.json()["png"].size(), plots);
+  // Every plot is drawn or named as skipped with its reason (too few points and no fit).
+  for (const auto& skipped : plotted.json()["skipped"]) EXPECT_FALSE(skipped["why"].get<std::string>().empty());
+  EXPECT_GE(plotted.json()["png"].size() + plotted.json()["skipped"].size(), plots) << plotted.out;
+  EXPECT_EQ(plotted.err, "") << "gnuplot's own messages stay in plot.log";
+  // PILEFLOW_TEST_PLOTS=DIR keeps the PNGs (DIR/PRESET/) to look at them.
+  if (const char* keep = std::getenv("PILEFLOW_TEST_PLOTS"); keep != nullptr && *keep != '\0') {
+    const auto kept = std::filesystem::path(keep) / preset;
+    std::filesystem::create_directories(kept);
+    for (const auto& png : plotted.json()["png"]) {
+      const std::filesystem::path from = png.get<std::string>();
+      std::filesystem::copy_file(from, kept / from.filename(), std::filesystem::copy_options::overwrite_existing);
+    }
+  }
   EXPECT_TRUE(std::filesystem::exists(dir / "plots" / "profiles.png"));
   const auto table_plot = daemon.client({"plot", "--table", "--by", "restitution", "--value", "repose_slope", "--out",
                                          (dir / "table").string()});
   EXPECT_EQ(table_plot.exit_code, 0) << table_plot.err;
+  if (const char* keep = std::getenv("PILEFLOW_TEST_PLOTS"); keep != nullptr && *keep != '\0') {
+    for (const auto& entry : std::filesystem::directory_iterator(dir / "table")) {
+      if (entry.path().extension() == ".png") {
+        std::filesystem::copy_file(entry.path(), std::filesystem::path(keep) / preset / entry.path().filename(),
+                                   std::filesystem::copy_options::overwrite_existing);
+      }
+    }
+  }
   EXPECT_EQ(daemon.terminate(), 0);
   EXPECT_EQ(integrity_check(daemon.database()), "ok");
 }
