@@ -480,7 +480,7 @@ std::vector<std::string> plot_table(const nlohmann::json& table, const std::stri
   script += "plot " + quoted(data.path().string()) + " using 1:2:3 with yerrorbars pt 7 title " +
             quoted(single > 0 ? "n >= 2: ± sd; n = 1: ± its fit's error" : "± sd over replicates") + ", " +
             quoted(data.path().string()) +
-            " using 1:2:(sprintf('n=%d/%d', int($4), int($5))) with labels offset char 0,1.2 notitle\n";
+            " using 1:2:(sprintf('n=%d/%d', int($4), int($5))) with labels left offset char 1.5,0.6 notitle\n";
   const fs::path script_path = out / ("table_" + value + "_by_" + field + ".gp");
   std::ofstream(script_path) << script;
   run_gnuplot(script_path);

@@ -57,18 +57,20 @@ void end_to_end(const std::string& preset, const std::string& duration, std::siz
   }
   const auto plotted = daemon.client({"plot", std::to_string(id), "--out", (dir / "plots").string(), "--json"});
   ASSERT_EQ(plotted.exit_code, 0) << plotted.err;
-  for (const auto& png : plotted.json()["png"]) {
+  // One parsed copy: a range-for over a member of the temporary json() would dangle.
+  const nlohmann::json drawn = plotted.json();
+  for (const auto& png : drawn["png"]) {
     EXPECT_GT(std::filesystem::file_size(png.get<std::string>()), 1000u) << png;
   }
   // Every plot is drawn or named as skipped with its reason (too few points and no fit).
-  for (const auto& skipped : plotted.json()["skipped"]) EXPECT_FALSE(skipped["why"].get<std::string>().empty());
-  EXPECT_GE(plotted.json()["png"].size() + plotted.json()["skipped"].size(), plots) << plotted.out;
+  for (const auto& skipped : drawn["skipped"]) EXPECT_FALSE(skipped["why"].get<std::string>().empty());
+  EXPECT_GE(drawn["png"].size() + drawn["skipped"].size(), plots) << plotted.out;
   EXPECT_EQ(plotted.err, "") << "gnuplot's own messages stay in plot.log";
   // PILEFLOW_TEST_PLOTS=DIR keeps the PNGs (DIR/PRESET/) to look at them.
   if (const char* keep = std::getenv("PILEFLOW_TEST_PLOTS"); keep != nullptr && *keep != '\0') {
     const auto kept = std::filesystem::path(keep) / preset;
     std::filesystem::create_directories(kept);
-    for (const auto& png : plotted.json()["png"]) {
+    for (const auto& png : drawn["png"]) {
       const std::filesystem::path from = png.get<std::string>();
       std::filesystem::copy_file(from, kept / from.filename(), std::filesystem::copy_options::overwrite_existing);
     }

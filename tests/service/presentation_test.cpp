@@ -4,6 +4,7 @@
 // every expected mean below is plain arithmetic on those values.
 #include <chrono>
 #include <cmath>
+#include <fstream>
 
 #include <gtest/gtest.h>
 
@@ -169,6 +170,10 @@ TEST(Presentation, EveryCommandReturnsTheDocumentedExitStatusForEachKindOfError)
   EXPECT_EQ(daemon.client({"cancel", "1"}, {{"PILEFLOW_USER", "bob"}}).exit_code, 5);
   EXPECT_EQ(daemon.client({"cancel", "1"}).exit_code, 5);
   EXPECT_EQ(daemon.client({"--help"}).exit_code, 0);
+  // The work cannot be done: the output directory cannot be made (a file is in the way).
+  { std::ofstream(dir / "a-file") << "x"; }
+  const auto unwritable = daemon.client({"export", "1", "--out", (dir / "a-file" / "job1").string()});
+  EXPECT_EQ(unwritable.exit_code, 1) << unwritable.err;
   EXPECT_EQ(daemon.terminate(), 0);
 
   // No daemon: 6, and fast when nothing listens (the default timeouts, 3 tries of 2.5 s).
