@@ -1,6 +1,7 @@
 // The local runner as a user calls it: the real `pileflow` binary.
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <array>
 #include <cstdio>
 #include <filesystem>
@@ -61,6 +62,26 @@ TEST(Cli, UnknownKeysInSpecAndSceneFilesAreRefusedByName) {
   const Ran scene = shell(kBinary + " run --scene " + (dir / "scene.json").string() + " --json");
   EXPECT_NE(scene.status, 0);
   EXPECT_NE(scene.out.find("contact.law"), std::string::npos) << scene.out;
+  fs::remove_all(dir);
+}
+
+}  // namespace
+
+namespace {
+
+// `files` names what was written: nothing without --out; with it, every listed file exists
+// (summary.json included). The continuum model runs in milliseconds.
+TEST(Cli, RunListsOnlyTheFilesItWrote) {
+  const std::string job = kBinary + " run --preset paper-2d --set model=ndt --set ndt_c=0.05 --set ndt_mu=0.3 --json";
+  const Ran without = shell(job);
+  ASSERT_EQ(without.status, 0) << without.out;
+  EXPECT_EQ(nlohmann::json::parse(without.out)["files"], nlohmann::json::array());
+  const fs::path dir = fs::temp_directory_path() / ("pileflow_cli_files_" + std::to_string(::getpid()));
+  const Ran with = shell(job + " --out " + dir.string());
+  ASSERT_EQ(with.status, 0) << with.out;
+  const auto files = nlohmann::json::parse(with.out)["files"];
+  EXPECT_NE(std::find(files.begin(), files.end(), "summary.json"), files.end()) << files.dump();
+  for (const auto& file : files) EXPECT_TRUE(fs::exists(dir / file.get<std::string>())) << file;
   fs::remove_all(dir);
 }
 

@@ -52,7 +52,8 @@ void end_to_end(const std::string& preset, const std::string& duration, std::siz
   EXPECT_NE(human.out.find("restitution"), std::string::npos);
 
   const auto exported = daemon.client_json({"export", std::to_string(id), "--out", (dir / "export").string()});
-  for (const char* file : {"measurements.csv", "profiles.csv", "velocity_profiles.csv", "fits.json", "job.json"}) {
+  for (const char* file :
+       {"measurements.csv", "profiles.csv", "velocity_profiles.csv", "fits.json", "job.json", "summary.json"}) {
     EXPECT_TRUE(std::filesystem::exists(dir / "export" / file)) << file;
   }
   const auto plotted = daemon.client({"plot", std::to_string(id), "--out", (dir / "plots").string(), "--json"});
