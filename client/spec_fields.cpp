@@ -19,8 +19,11 @@ const std::vector<SpecFieldInfo>& spec_field_infos() {
       {"grain_mass_g", "g", "mass m of a largest grain"},
       {"gravity_mm_s2", "mm/s^2", "gravitational acceleration g"},
       {"min_diameter_ratio", "", "diameters uniform in [ratio d, d]"},
-      {"stiffness_kn", "m g/d", "normal contact stiffness k_n"},
-      {"kt_over_kn", "", "tangential over normal stiffness"},
+      {"contact_law", "", "linear (spring-dashpot, the default) or hertz_mindlin"},
+      {"stiffness_kn", "m g/d", "linear law: normal contact stiffness k_n"},
+      {"kt_over_kn", "", "linear law: tangential over normal stiffness"},
+      {"youngs_modulus", "m g/d^2", "hertz_mindlin: Young's modulus E"},
+      {"poisson_ratio", "", "hertz_mindlin: Poisson ratio nu"},
       {"friction_mu", "", "microscopic (contact) friction coefficient mu_m"},
       {"restitution", "", "normal coefficient of restitution e"},
       {"dt_fraction", "", "time step dt = t_col / dt_fraction (at least 10)"},
@@ -72,10 +75,7 @@ std::string spec_value_text(const proto::JobSpec& spec, const std::string& name)
     case FieldDescriptor::CPPTYPE_STRING:
       return reflection->GetString(spec, field);
     case FieldDescriptor::CPPTYPE_ENUM: {
-      std::string text = reflection->GetEnum(spec, field)->name();
-      if (text.rfind("MODEL_", 0) == 0) text = text.substr(6);
-      for (auto& c : text) c = static_cast<char>(std::tolower(static_cast<unsigned char>(c)));
-      return text;
+      return job::enum_short_name(*reflection->GetEnum(spec, field));
     }
     default:
       return "?";

@@ -62,6 +62,16 @@ std::size_t edit_distance(const std::string& a, const std::string& b) {
   return row[b.size()];
 }
 
+// MODEL_ for enum Model, CONTACT_LAW_ for enum ContactLaw.
+std::string enum_prefix(const google::protobuf::EnumDescriptor& e) {
+  std::string prefix;
+  for (char c : e.name()) {
+    if (std::isupper(static_cast<unsigned char>(c)) && !prefix.empty()) prefix += '_';
+    prefix += static_cast<char>(std::toupper(static_cast<unsigned char>(c)));
+  }
+  return prefix + '_';
+}
+
 proto::JobSpec base_spec() {
   proto::JobSpec s;
   s.set_model(proto::MODEL_DEM);
@@ -105,6 +115,13 @@ proto::JobSpec base_spec() {
 }
 
 }  // namespace
+
+std::string enum_short_name(const google::protobuf::EnumValueDescriptor& value) {
+  const std::string prefix = enum_prefix(*value.type());
+  std::string name = value.name().rfind(prefix, 0) == 0 ? value.name().substr(prefix.size()) : value.name();
+  for (char& c : name) c = static_cast<char>(std::tolower(static_cast<unsigned char>(c)));
+  return name;
+}
 
 std::string format_number(double value) {
   char buf[64];
@@ -207,12 +224,7 @@ void set_field(proto::JobSpec& spec, const std::string& key, const std::string& 
       // contact_law=hertz_mindlin for CONTACT_LAW_HERTZ_MINDLIN (the prefix is the
       // enum's name in upper snake case), or by their full name.
       const auto* e = field->enum_type();
-      std::string prefix;
-      for (char c : e->name()) {
-        if (std::isupper(static_cast<unsigned char>(c)) && !prefix.empty()) prefix += '_';
-        prefix += static_cast<char>(std::toupper(static_cast<unsigned char>(c)));
-      }
-      prefix += '_';
+      const std::string prefix = enum_prefix(*e);
       std::string upper = prefix;
       for (char c : value) upper += static_cast<char>(std::toupper(static_cast<unsigned char>(c)));
       const auto* ev = e->FindValueByName(upper);
@@ -220,9 +232,7 @@ void set_field(proto::JobSpec& spec, const std::string& key, const std::string& 
       if (ev == nullptr) {
         std::string allowed;
         for (int i = 0; i < e->value_count(); ++i) {
-          std::string name = e->value(i)->name().substr(prefix.size());
-          for (char& c : name) c = static_cast<char>(std::tolower(static_cast<unsigned char>(c)));
-          allowed += (i ? (i + 1 == e->value_count() ? " or " : ", ") : "") + name;
+          allowed += (i ? (i + 1 == e->value_count() ? " or " : ", ") : "") + enum_short_name(*e->value(i));
         }
         throw SpecError(key, value, allowed);
       }

@@ -5,6 +5,8 @@
 #include <string>
 #include <vector>
 
+#include <google/protobuf/descriptor.h>
+
 #include "core/dem/contact_law.h"
 #include "core/util/hash.h"
 #include "pileflow.pb.h"
@@ -30,6 +32,10 @@ proto::JobSpec preset(const std::string& name);
 // Sets one field from its text form, by the field's name in pileflow.proto. Repeated
 // fields take a comma-separated list. Throws SpecError for an unknown key or bad text.
 void set_field(proto::JobSpec& spec, const std::string& key, const std::string& value);
+
+// An enum value as `--set` takes it: MODEL_NDT is "ndt", CONTACT_LAW_HERTZ_MINDLIN is
+// "hertz_mindlin" (the enum's name in upper snake case is the prefix).
+std::string enum_short_name(const google::protobuf::EnumValueDescriptor& value);
 
 // Parses "key=value" and calls set_field.
 void apply_assignment(proto::JobSpec& spec, const std::string& assignment);
