@@ -220,6 +220,12 @@ void validate(const proto::JobSpec& s) {
   const double d = s.grain_diameter_mm();
   require_range("amplitude_mm", s.amplitude_mm(), 0.0, 20.0 * d);
   require_range("frequency_hz", s.frequency_hz(), 0.0, 1e5);
+  // A vibrated floor needs a frequency: at f = 0 with A > 0 the floor never moves, yet the fits
+  // scale by v_vib = A 2 pi f = 0 (SPEC §5) and divide by it.
+  if (s.amplitude_mm() > 0.0 && !(s.frequency_hz() > 0.0)) {
+    throw SpecError("frequency_hz", format_number(s.frequency_hz()),
+                    "(0, 1e+05] when amplitude_mm > 0 (amplitude_mm = " + format_number(s.amplitude_mm()) + ")");
+  }
   require_range("ramp_s", s.ramp_s(), 0.0, 100.0);
   require_range("disk_radius_mm", s.disk_radius_mm(), 5.0 * d, 2000.0 * d);
   if (s.dimension() == 2) {

@@ -40,6 +40,10 @@ TEST(Cli, RefusedValuesNameFieldValueAndRange) {
   EXPECT_EQ(bad_value.status, 2);
   EXPECT_NE(bad_value.out.find("dt_fraction = 4"), std::string::npos) << bad_value.out;
   EXPECT_NE(bad_value.out.find("allowed [10"), std::string::npos) << bad_value.out;
+  const Ran no_frequency = shell(kBinary + " run --preset small-2d --set frequency_hz=0");
+  EXPECT_EQ(no_frequency.status, 2);
+  EXPECT_NE(no_frequency.out.find("frequency_hz = 0"), std::string::npos) << no_frequency.out;
+  EXPECT_NE(no_frequency.out.find("when amplitude_mm > 0"), std::string::npos) << no_frequency.out;
   const Ran bad_key = shell(kBinary + " run --preset small-2d --set shaking=1");
   EXPECT_EQ(bad_key.status, 2);
   EXPECT_NE(bad_key.out.find("shaking"), std::string::npos) << bad_key.out;

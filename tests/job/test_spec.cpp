@@ -72,6 +72,22 @@ TEST(Spec, EveryRangeIsEnforcedWithFieldValueAndRange) {
   EXPECT_EQ(refusal(s), "");
 }
 
+// A vibrated floor at f = 0 makes v_vib = A 2 pi f zero (SPEC §5), and the fits divide by it:
+// refused, naming the field, the value and what is allowed. No vibration at all (A = 0) stays
+// accepted at any frequency.
+TEST(Spec, ZeroFrequencyWithAmplitudeIsRefused) {
+  proto::JobSpec s = preset("small-2d");
+  apply_assignment(s, "frequency_hz=0");
+  const std::string message = refusal(s);
+  EXPECT_NE(message.find("frequency_hz = 0"), std::string::npos) << message;
+  EXPECT_NE(message.find("allowed (0, 1e+05] when amplitude_mm > 0"), std::string::npos) << message;
+  apply_assignment(s, "amplitude_mm=0");
+  EXPECT_EQ(refusal(s), "");
+  apply_assignment(s, "frequency_hz=0.5");
+  apply_assignment(s, "amplitude_mm=0.04");
+  EXPECT_EQ(refusal(s), "");
+}
+
 TEST(Spec, HashIgnoresExecutionFieldsOnly) {
   proto::JobSpec a = preset("small-2d");
   proto::JobSpec b = a;
