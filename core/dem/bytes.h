@@ -1,6 +1,7 @@
 #pragma once
 // Raw binary encoding for checkpoints: the exact bits of every value, so a restart
-// continues bit for bit. Checkpoints are for the same build and machine.
+// continues bit for bit. Checkpoints are for the same build and machine. The reader never
+// trusts a size: every vector's length is checked against the bytes left before allocating.
 #include <cstdint>
 #include <cstring>
 #include <stdexcept>
@@ -63,6 +64,21 @@ class ByteReader {
     at_ += size;
     return s;
   }
+  // A flag written as a bool: any byte but 0 or 1 is corrupt (never loaded into a bool).
+  bool get_bool() {
+    const auto byte = get<std::uint8_t>();
+    if (byte > 1) fail();
+    return byte == 1;
+  }
+  // A count that sizes a container the caller fills item by item: refused unless it is at
+  // most `limit` (what the caller knows it can be) before anything is allocated.
+  std::uint64_t get_count(std::uint64_t limit) {
+    const auto count = get<std::uint64_t>();
+    if (count > limit) throw std::runtime_error("checkpoint is corrupt (a count of " + std::to_string(count) +
+                                                " where at most " + std::to_string(limit) + " is possible)");
+    return count;
+  }
+  std::size_t remaining() const { return in_.size() - at_; }
   bool done() const { return at_ == in_.size(); }
 
  private:

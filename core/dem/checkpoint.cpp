@@ -1,5 +1,6 @@
 #include "core/dem/checkpoint.h"
 
+#include <cmath>
 #include <type_traits>
 
 namespace pileflow::dem {
@@ -44,8 +45,8 @@ World WorldCodec::read(ByteReader& in, int threads) {
   w.steps_ = in.get<std::uint64_t>();
   w.time_origin_ = in.get<double>();
   w.rebuilds_ = in.get<std::uint64_t>();
-  w.prepared_ = in.get<bool>();
-  w.rebuild_requested_ = in.get<bool>();
+  w.prepared_ = in.get_bool();
+  w.rebuild_requested_ = in.get_bool();
   w.removed_ = in.get<RemovalTally>();
   w.pending_removal_ = in.get_vector<std::uint64_t>();
   Grains& g = w.grains_;
@@ -67,6 +68,24 @@ World WorldCodec::read(ByteReader& in, int threads) {
                           (c.pair_begin.empty() ? c.first.empty() : c.pair_begin.size() == n + 1) &&
                           (w.reference_position_.empty() || w.reference_position_.size() == n);
   if (!consistent) throw std::runtime_error("checkpoint is inconsistent (array sizes differ)");
+  const WorldConfig& config = w.config_;
+  const auto positive = [](double v) { return std::isfinite(v) && v > 0.0; };
+  if ((config.dimension != 2 && config.dimension != 3) || !positive(config.dt) || !std::isfinite(config.gravity) ||
+      !std::isfinite(config.skin) || !(config.skin >= 0.0) || std::isnan(config.removal_radius) ||
+      !std::isfinite(w.time_origin_)) {
+    throw std::runtime_error("checkpoint is inconsistent (world configuration)");
+  }
+  for (std::size_t i = 0; i < n; ++i) {
+    if (static_cast<std::uint8_t>(g.kind[i]) > static_cast<std::uint8_t>(GrainKind::floor) ||
+        !positive(g.diameter[i]) || !std::isfinite(g.inverse_mass[i]) || !std::isfinite(g.inverse_inertia[i]) ||
+        !std::isfinite(g.position[i].x) || !std::isfinite(g.position[i].y) || !std::isfinite(g.position[i].z) ||
+        !std::isfinite(g.velocity[i].x) || !std::isfinite(g.velocity[i].y) || !std::isfinite(g.velocity[i].z)) {
+      throw std::runtime_error("checkpoint has an invalid grain (kind, diameter, mass or a non-finite state)");
+    }
+  }
+  for (const std::uint8_t t : c.touching) {
+    if (t > 1) throw std::runtime_error("checkpoint is inconsistent (contact flags)");
+  }
   for (std::size_t p = 0; p < c.first.size(); ++p) {
     if (c.first[p] >= n || c.second[p] >= n || c.first[p] >= c.second[p]) {
       throw std::runtime_error("checkpoint has a contact with an invalid grain");

@@ -1,6 +1,9 @@
 #include "core/job/dem_job.h"
 
 #include <algorithm>
+#include <array>
+#include <cstddef>
+#include <cstring>
 #include <chrono>
 #include <cmath>
 #include <numbers>
@@ -13,6 +16,7 @@
 #include "core/dem/pile.h"
 #include "core/job/spec.h"
 #include "core/units/units.h"
+#include "core/util/build_info.h"
 
 namespace pileflow::job {
 namespace {
@@ -23,9 +27,14 @@ using dem::ByteWriter;
 using dem::Vec3;
 using dem::World;
 
-// "PFJ2" (format 2 adds the stepping time; its world is world format 2). A format 1
-// checkpoint is refused and the job starts over.
-constexpr std::uint32_t kCheckpointMagic = 0x324a4650;
+// "PFJ3": magic, the id of the build that wrote it, the spec hash, the job state, its world
+// (world format 2), and an FNV-1a 64 checksum of everything before it. FNV-1a detects every
+// single-byte change with certainty (each step XORs a byte into the state and multiplies by
+// an odd constant, a bijection mod 2^64), and the length check every cut. Formats 1 and 2
+// (no build id, no checksum) are refused by name; a refused checkpoint starts the job over.
+constexpr std::uint32_t kCheckpointMagic = 0x334a4650;
+constexpr std::uint32_t kCheckpointMagicFormat2 = 0x324a4650;
+constexpr std::uint32_t kCheckpointMagicFormat1 = 0x314a4650;
 
 enum class Phase : std::uint8_t { settling, vibrating };
 
@@ -143,6 +152,7 @@ analysis::GrainFrame get_frame(ByteReader& in) {
 std::string encode(const JobState& s, const std::string& hash) {
   ByteWriter out;
   out.put(kCheckpointMagic);
+  out.put_string(util::build_id());
   out.put_string(hash);
   out.put(s.phase);
   out.put(s.below_since);
@@ -171,48 +181,144 @@ std::string encode(const JobState& s, const std::string& hash) {
   out.put(r.initial_grain_volume_mm3);
   out.put_vector(r.removed_volume_at_sample_mm3);
   dem::WorldCodec::write(*s.world, out);
-  return out.take();
+  std::string bytes = out.take();
+  const std::uint64_t checksum = fnv1a64(bytes.data(), bytes.size());
+  bytes.append(reinterpret_cast<const char*>(&checksum), sizeof checksum);
+  return bytes;
 }
 
-JobState decode(const std::string& bytes, const std::string& hash, int threads) {
-  ByteReader in(bytes);
-  if (in.get<std::uint32_t>() != kCheckpointMagic) throw std::runtime_error("not a pileflow job checkpoint");
-  if (in.get_string() != hash) throw std::runtime_error("checkpoint belongs to a different job spec");
+// What a checkpoint of this spec can hold, from the spec alone: the decoder checks every
+// count, enum and configuration against it before allocating or trusting anything.
+struct CheckpointBounds {
+  std::string spec_hash;
+  analysis::ProfileGrid grid;
+  dem::WorldConfig config;  // as build() makes it; the floor's ramp is set later
+  std::vector<Action> actions;
+};
+
+[[noreturn]] void refuse(const std::string& why) { throw CheckpointRefused(why); }
+
+void check_frame(const analysis::GrainFrame& f) {
+  const std::size_t n = f.id.size();
+  if (f.x.size() != n || f.y.size() != n || f.z.size() != n || f.d.size() != n) {
+    refuse("a velocity frame's arrays differ in length");
+  }
+}
+
+bool same_bits(double a, double b) { return std::memcmp(&a, &b, sizeof a) == 0; }
+
+JobState decode_state(ByteReader& in, const CheckpointBounds& bounds, int threads) {
   JobState s;
-  s.phase = in.get<Phase>();
+  const auto phase = in.get<std::uint8_t>();
+  if (phase > static_cast<std::uint8_t>(Phase::vibrating)) refuse("unknown phase " + std::to_string(phase));
+  s.phase = static_cast<Phase>(phase);
   s.below_since = in.get<double>();
   s.settle_start = in.get<double>();
   s.next_action = in.get<std::size_t>();
   s.grain_steps = in.get<std::uint64_t>();
   s.stepping_s = in.get<double>();
   s.removed_reported = in.get<std::uint64_t>();
+  if (s.next_action > bounds.actions.size() || (s.phase == Phase::settling && s.next_action != 0)) {
+    refuse("next action " + std::to_string(s.next_action) + " of " + std::to_string(bounds.actions.size()));
+  }
+  // The samples and windows taken so far follow from the schedule and next_action.
+  std::size_t samples = 0, windows = 0;
+  for (std::size_t k = 0; k < s.next_action; ++k) {
+    samples += bounds.actions[k].kind == ActionKind::sample;
+    windows += bounds.actions[k].kind == ActionKind::window_start;
+  }
   DemRecord& r = s.record;
-  r.series.grid = in.get<analysis::ProfileGrid>();
+  r.series.grid = in.get<analysis::ProfileGrid>();  // a scoped enum: any stored value is representable
+  if (r.series.grid.geometry != bounds.grid.geometry || !same_bits(r.series.grid.r0_mm, bounds.grid.r0_mm) ||
+      !same_bits(r.series.grid.pitch_mm, bounds.grid.pitch_mm) || r.series.grid.size != bounds.grid.size) {
+    refuse("the profile grid differs from the spec's");
+  }
+  const std::size_t bins = bounds.grid.size;
   r.series.t_s = in.get_vector<double>();
-  r.series.h_mm.resize(in.get<std::uint64_t>());
-  for (auto& h : r.series.h_mm) h = in.get_vector<double>();
-  r.velocity_windows.resize(in.get<std::uint64_t>());
-  for (auto& w : r.velocity_windows) {
+  if (r.series.t_s.size() != samples) refuse("sample times do not match the schedule");
+  r.series.h_mm.resize(in.get_count(samples));
+  if (r.series.h_mm.size() != samples) refuse("profile count does not match the schedule");
+  for (auto& h : r.series.h_mm) {
+    h = in.get_vector<double>();
+    if (h.size() != bins) refuse("a profile has the wrong number of bins");
+  }
+  r.velocity_windows.resize(in.get_count(windows));
+  if (r.velocity_windows.size() != windows) refuse("velocity window count does not match the schedule");
+  for (std::size_t k = 0; k < r.velocity_windows.size(); ++k) {
+    VelocityWindow& w = r.velocity_windows[k];
     w.a = get_frame(in);
     w.b = get_frame(in);
     w.h_a_mm = in.get_vector<double>();
     w.h_b_mm = in.get_vector<double>();
+    check_frame(w.a);
+    check_frame(w.b);
+    if (w.h_a_mm.size() != bins || (!w.h_b_mm.empty() && w.h_b_mm.size() != bins)) {
+      refuse("a velocity window's profile has the wrong number of bins");
+    }
   }
   r.settled_profile_mm = in.get_vector<double>();
+  if (!r.settled_profile_mm.empty() && r.settled_profile_mm.size() != bins) refuse("the settled profile has the wrong size");
   r.repose_slope = in.get<double>();
-  r.settled = in.get<bool>();
+  r.settled = in.get_bool();
   r.settle_time_s = in.get<double>();
   r.grains_initial = in.get<std::uint64_t>();
   r.initial_grain_volume_mm3 = in.get<double>();
   r.removed_volume_at_sample_mm3 = in.get_vector<double>();
+  if (r.removed_volume_at_sample_mm3.size() != samples) refuse("removed volumes do not match the samples");
   s.world.emplace(dem::WorldCodec::read(in, threads));
-  if (!in.done()) throw std::runtime_error("job checkpoint has trailing bytes");
+  const dem::WorldConfig& got = s.world->config();
+  const dem::WorldConfig& want = bounds.config;
+  if (got.dimension != want.dimension || !same_bits(got.law.normal_stiffness, want.law.normal_stiffness) ||
+      !same_bits(got.law.tangential_stiffness, want.law.tangential_stiffness) ||
+      !same_bits(got.law.normal_damping, want.law.normal_damping) || !same_bits(got.law.friction, want.law.friction) ||
+      !same_bits(got.dt, want.dt) || !same_bits(got.gravity, want.gravity) || !same_bits(got.skin, want.skin) ||
+      !same_bits(got.removal_radius, want.removal_radius) ||
+      !same_bits(got.max_overlap_fraction, want.max_overlap_fraction) ||
+      !same_bits(got.floor.amplitude, want.floor.amplitude) ||
+      !same_bits(got.floor.angular_frequency, want.floor.angular_frequency)) {
+    refuse("the world's configuration differs from the spec's");
+  }
+  // Settling: the ramp lies in the future. Vibrating: it began at a finite time, and t = 0
+  // is its end (SPEC §5).
+  const dem::FloorMotion& floor = got.floor;
+  const bool ramp_ok = s.phase == Phase::settling
+                           ? floor.ramp_start == std::numeric_limits<double>::infinity()
+                           : std::isfinite(floor.ramp_start) && std::isfinite(floor.ramp_duration) &&
+                                 floor.ramp_duration >= 0.0 && floor.phase_origin == floor.ramp_start + floor.ramp_duration;
+  if (!ramp_ok) refuse("the floor's ramp does not match the phase");
+  if (!in.done()) refuse("trailing bytes");
   return s;
 }
 
+JobState decode(const std::string& bytes, const CheckpointBounds& bounds, int threads, bool verify_checksum = true) {
+  constexpr std::size_t kChecksum = sizeof(std::uint64_t);
+  if (bytes.size() < sizeof(std::uint32_t) + kChecksum) refuse("too short (" + std::to_string(bytes.size()) + " bytes)");
+  ByteReader in(std::string_view(bytes).substr(0, bytes.size() - kChecksum));
+  try {
+    const auto magic = in.get<std::uint32_t>();
+    if (magic == kCheckpointMagicFormat1 || magic == kCheckpointMagicFormat2) {
+      refuse("written in job checkpoint format " + std::string(magic == kCheckpointMagicFormat1 ? "1" : "2") +
+             " by an older pileflow; this build reads format 3 only");
+    }
+    if (magic != kCheckpointMagic) refuse("not a pileflow job checkpoint");
+    std::uint64_t stored = 0;
+    std::memcpy(&stored, bytes.data() + bytes.size() - kChecksum, kChecksum);
+    if (verify_checksum && fnv1a64(bytes.data(), bytes.size() - kChecksum) != stored) {
+      refuse("corrupt or cut (checksum mismatch)");
+    }
+    const std::string writer = in.get_string();
+    if (writer != util::build_id()) refuse("written by another build (" + writer + "); this is " + util::build_id());
+    if (in.get_string() != bounds.spec_hash) refuse("belongs to a different job spec");
+    return decode_state(in, bounds, threads);
+  } catch (const CheckpointRefused&) {
+    throw;
+  } catch (const std::exception& e) {
+    refuse(e.what());
+  }
+}
+
 // Build (SPEC §5, §6.1): floor, random fill, relaxed; gravity on, floor still.
-JobState build(const proto::JobSpec& spec, const RunOptions& options) {
-  const int threads = options.threads;
+dem::WorldConfig world_config(const proto::JobSpec& spec) {
   const units::LabScale scale = scale_of(spec);
   const dem::DerivedContact contact =
       dem::derive_contact_law(spec.stiffness_kn(), spec.kt_over_kn(), spec.friction_mu(), spec.restitution());
@@ -227,6 +333,18 @@ JobState build(const proto::JobSpec& spec, const RunOptions& options) {
   config.floor.angular_frequency = 2.0 * std::numbers::pi * scale.frequency_to_core(spec.frequency_hz());
   // Placeholder ramp far in the future until settling ends (then set for real).
   config.floor.ramp_start = std::numeric_limits<double>::infinity();
+  return config;
+}
+
+CheckpointBounds checkpoint_bounds(const proto::JobSpec& spec) {
+  return {spec_hash(spec), profile_grid(spec), world_config(spec), schedule(spec)};
+}
+
+JobState build(const proto::JobSpec& spec, const RunOptions& options) {
+  const int threads = options.threads;
+  const units::LabScale scale = scale_of(spec);
+  const dem::WorldConfig config = world_config(spec);
+  const double radius = scale.length_to_core(spec.disk_radius_mm());
 
   JobState s;
   s.world.emplace(config, threads);
@@ -260,8 +378,17 @@ class Runner {
   }
 
   DemRecord run() {
+    bool resumed = false;
     if (options_.resume != nullptr) {
-      state_ = decode(*options_.resume, hash_, options_.threads);
+      try {
+        state_ = decode(*options_.resume, checkpoint_bounds(spec_), options_.threads);
+        resumed = true;
+      } catch (const CheckpointRefused& e) {
+        // Never resume from bytes that might not continue this run exactly: start over.
+        if (hooks_.event) hooks_.event({"warning", std::string(e.what()) + "; starting over", 0.0});
+      }
+    }
+    if (resumed) {
       state_.world->set_parallel_minimum(options_.parallel_minimum);
       note("resumed", "resumed from checkpoint at t = " + std::to_string(lab_time(*state_.world, scale_)) + " s");
     } else {
@@ -460,6 +587,12 @@ class Runner {
 };
 
 }  // namespace
+
+CheckpointRefused::CheckpointRefused(const std::string& why) : std::runtime_error("checkpoint refused: " + why) {}
+
+void check_checkpoint(const std::string& bytes, const proto::JobSpec& spec, bool verify_checksum) {
+  (void)decode(bytes, checkpoint_bounds(spec), 1, verify_checksum);
+}
 
 double v_vib_mm_s(const proto::JobSpec& spec) {
   return spec.amplitude_mm() * 2.0 * std::numbers::pi * spec.frequency_hz();

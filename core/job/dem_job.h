@@ -3,6 +3,7 @@
 // gravity, ramp the vibration, run, and record what the analysis reads — the profile
 // series at the spec's cadence and grain frames for the velocity profiles. Resumable
 // from a checkpoint at any sample boundary with a bit-identical outcome.
+#include <stdexcept>
 #include <string>
 #include <vector>
 
@@ -41,6 +42,19 @@ struct DemRecord {
 double v_vib_mm_s(const proto::JobSpec& spec);
 // The displacement window of the velocity profiles: velocity_periods whole periods.
 double velocity_window_s(const proto::JobSpec& spec);
+
+// A job checkpoint that cannot continue this run exactly: cut, corrupt (checksum, a count,
+// an enum or a configuration out of bounds), for another spec, or written by another build.
+// run_dem refuses it with a warning event and starts the job over.
+class CheckpointRefused : public std::runtime_error {
+ public:
+  explicit CheckpointRefused(const std::string& why);
+};
+
+// Decodes a job checkpoint of this spec and discards it; throws CheckpointRefused. Without
+// verify_checksum the content checks alone stand guard (for fuzzing the decoder behind the
+// checksum).
+void check_checkpoint(const std::string& bytes, const proto::JobSpec& spec, bool verify_checksum = true);
 
 DemRecord run_dem(const proto::JobSpec& spec, const Hooks& hooks, const RunOptions& options);
 

@@ -5,6 +5,7 @@
 #include <cmath>
 
 #include "core/dem/scene.h"
+#include "core/job/dem_job.h"
 #include "core/job/run.h"
 #include "core/job/spec.h"
 
@@ -56,12 +57,10 @@ TEST_P(Run, ResumeFromAnyCheckpointGivesTheUninterruptedResult) {
     EXPECT_EQ(fits_of(resumed), fits_of(full));
     EXPECT_EQ(resumed.files.at("measurements.csv"), full.files.at("measurements.csv"));
   }
-  // A checkpoint of another spec is refused.
+  // A checkpoint of another spec is refused (test_checkpoint_refusal.cpp: the job starts over).
   proto::JobSpec other = spec;
   other.set_seed(spec.seed() + 1);
-  RunOptions resume;
-  resume.resume = &checkpoints[1];
-  EXPECT_THROW(run(other, {}, resume), std::runtime_error);
+  EXPECT_THROW(check_checkpoint(checkpoints[1], other), CheckpointRefused);
 }
 
 TEST_P(Run, InterruptHandsOutACheckpointThatResumes) {
