@@ -7,6 +7,7 @@
 
 #include <google/protobuf/util/json_util.h>
 
+#include "core/job/run.h"
 #include "core/job/spec.h"
 
 namespace pileflow::client {
@@ -89,6 +90,7 @@ nlohmann::json job_json(const proto::JobInfo& job, bool with_spec) {
     out["simulated_s"] = r.simulated_s();
     out["wall_s"] = r.wall_s();
     out["fits"] = fits_json(r);
+    out["provenance"] = job::provenance_json(r.provenance());
   } else {
     out["state_hash"] = "";
     out["fits"] = nlohmann::json::object();

@@ -100,6 +100,13 @@ void print_job(const proto::JobInfo& job) {
   const auto& r = job.result();
   std::cout << "  state_hash " << r.state_hash() << ", repose slope " << general(r.repose_slope()) << ", grains "
             << r.grains_initial() << " (" << r.grains_removed() << " removed), wall " << general(r.wall_s()) << " s\n";
+  const auto& p = r.provenance();
+  if (p.version().empty()) {
+    std::cout << "  computed by a pileflow that did not record its build (physics version 0)\n";
+  } else {
+    std::cout << "  computed by pileflow " << p.version() << " (revision " << p.revision() << ", " << p.compiler()
+              << ", " << p.build_type() << " " << p.flags() << "), physics version " << p.physics_version() << "\n";
+  }
   for (const auto& fit : r.fits()) {
     std::cout << "  fit " << std::left << std::setw(18) << fit.name();
     for (const auto& p : fit.parameters()) {

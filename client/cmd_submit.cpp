@@ -1,7 +1,9 @@
 // pileflow submit / sweep: queue one job, or a grid of jobs with replicate seeds.
 #include <cmath>
+#include <cstdio>
 #include <iostream>
 #include <memory>
+#include <random>
 #include <sstream>
 
 #include <google/protobuf/descriptor.h>
@@ -33,6 +35,12 @@ proto::Reply send_specs(const CommonOptions& common, const std::vector<proto::Jo
   proto::Request request;
   for (const auto& spec : specs) *request.mutable_submit()->add_specs() = spec;
   request.mutable_submit()->set_force(force);
+  // One id for every retry of this submit: a retry whose first reply was lost gets the first
+  // answer back instead of queueing the jobs again.
+  std::random_device entropy;
+  char id[33];
+  std::snprintf(id, sizeof id, "%08x%08x%08x%08x", entropy(), entropy(), entropy(), entropy());
+  request.mutable_submit()->set_request_id(id);
   Connection connection(common.resolved());
   return connection.call(request);
 }
@@ -123,12 +131,15 @@ void register_submit(CLI::App& app, int& exit_code) {
       job::validate(spec);
       const auto reply = send_specs(options->common, {spec}, options->force);
       const bool existed = reply.existed_size() > 0 && reply.existed(0);
+      const std::string note = reply.notes_size() > 0 ? reply.notes(0) : "";
       if (options->common.json) {
-        std::cout << nlohmann::json{{"id", reply.ids(0)}, {"existed", existed}}.dump() << "\n";
+        nlohmann::json out = {{"id", reply.ids(0)}, {"existed", existed}};
+        if (!note.empty()) out["note"] = note;
+        std::cout << out.dump() << "\n";
       } else if (existed) {
         std::cout << "job " << reply.ids(0) << " already exists with an identical spec (--force runs it again)\n";
       } else {
-        std::cout << "job " << reply.ids(0) << " queued\n";
+        std::cout << "job " << reply.ids(0) << " queued" << (note.empty() ? "" : ": " + note) << "\n";
       }
       return kExitOk;
     });
@@ -149,12 +160,16 @@ void register_sweep(CLI::App& app, int& exit_code) {
       for (bool existed : reply.existed()) existing += existed ? 1 : 0;
       if (options->common.json) {
         nlohmann::json out = {{"ids", reply.ids()}, {"existed", reply.existed()}, {"count", reply.ids_size()}};
+        out["notes"] = reply.notes();
         std::cout << out.dump() << "\n";
       } else {
         std::cout << reply.ids_size() << " jobs (" << reply.ids_size() - existing << " queued, " << existing
                   << " already existed):";
         for (auto id : reply.ids()) std::cout << " " << id;
         std::cout << "\n";
+        for (int i = 0; i < reply.notes_size(); ++i) {
+          if (!reply.notes(i).empty()) std::cout << "job " << reply.ids(i) << ": " << reply.notes(i) << "\n";
+        }
       }
       return kExitOk;
     });

@@ -3,6 +3,7 @@
 #include <iostream>
 
 #include "client/command.h"
+#include "core/util/build_info.h"
 
 namespace pileflow::client {
 std::vector<CommandFactory>& command_registry() {
@@ -13,6 +14,8 @@ std::vector<CommandFactory>& command_registry() {
 
 int main(int argc, char** argv) {
   CLI::App app{"pileflow: vibrated granular piles, simulated and measured"};
+  app.set_version_flag("--version", [] { return pileflow::util::version_text("pileflow"); },
+                       "the version, source revision, compiler and flags of this build");
   app.require_subcommand(1);
   int exit_code = 0;
   for (auto& factory : pileflow::client::command_registry()) factory(app, exit_code);

@@ -2,6 +2,7 @@
 
 #include <algorithm>
 
+#include "core/job/run.h"
 #include "core/job/spec.h"
 #include "server/protocol.h"
 #include "server/request_error.h"
@@ -37,9 +38,18 @@ void submit(HandlerContext& context, const proto::SubmitRequest& request, const 
       throw RequestError(proto::INVALID_SPEC, which + e.what());
     }
   }
-  for (const auto& outcome : context.store.submit(specs, caller.name, request.force())) {
+  const std::string& request_id = request.request_id();
+  const bool id_ok = request_id.size() <= 64 && std::all_of(request_id.begin(), request_id.end(), [](char c) {
+    return std::isalnum(static_cast<unsigned char>(c)) || c == '_' || c == '-';
+  });
+  if (!id_ok) {
+    throw RequestError(proto::BAD_REQUEST, "request_id = " + request_id.substr(0, 80) +
+                                               ": allowed at most 64 letters, digits, - and _");
+  }
+  for (const auto& outcome : context.store.submit(specs, caller.name, request.force(), request_id)) {
     reply.add_ids(outcome.id);
     reply.add_existed(outcome.existed);
+    reply.add_notes(outcome.note);
   }
 }
 
@@ -99,6 +109,9 @@ void export_files(HandlerContext& context, const proto::ExportRequest& request, 
                                             "; only succeeded jobs have results to export");
   }
   for (auto& [name, content] : context.store.files(job.id())) (*reply.mutable_files())[name] = std::move(content);
+  // Which build computed these numbers (empty fields and physics version 0: stored before
+  // provenance was recorded).
+  (*reply.mutable_files())["provenance.json"] = job::provenance_json(job.result().provenance()).dump(2) + "\n";
   *reply.add_jobs() = job;
 }
 

@@ -4,6 +4,7 @@
 
 #include <CLI/CLI.hpp>
 
+#include "core/util/build_info.h"
 #include "server/daemon.h"
 #include "server/protocol.h"
 
@@ -18,6 +19,8 @@ extern "C" void request_stop(int) { stop_requested = true; }
 
 int main(int argc, char** argv) {
   CLI::App app{"pileflowd: queues and runs pileflow jobs, stores their results in SQLite"};
+  app.set_version_flag("--version", [] { return pileflow::util::version_text("pileflowd"); },
+                       "the version, source revision, compiler and flags of this build");
   pileflow::server::DaemonConfig config;
   config.database = std::string(pileflow::protocol::kDefaultDatabase);
   config.endpoint = std::string(pileflow::protocol::kDefaultEndpoint);

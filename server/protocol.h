@@ -26,6 +26,9 @@ inline constexpr std::chrono::milliseconds kPollInterval = 300ms;
 inline constexpr std::chrono::milliseconds kSchedulerTick = 100ms;
 // A running job writes its progress to the store at most this often.
 inline constexpr std::chrono::milliseconds kProgressWriteInterval = 500ms;
+// How long the answer to a submit with a request id is kept for its retries: far longer
+// than any client retries (--retries x --timeout), short enough that the table stays small.
+inline constexpr std::chrono::hours kRequestIdKeep{24};
 
 // Paging and request bounds (server side; a client asking for more gets the maximum).
 inline constexpr std::uint32_t kDefaultListLimit = 50;

@@ -81,6 +81,29 @@ CREATE TABLE result_files (
   PRIMARY KEY (job_id, name)
 );
 )sql",
+    // 1 -> 2: provenance of every result (which build computed it). Results stored before
+    // have physics version 0 and empty provenance: they stay queryable, but a new submit of
+    // their spec runs anew (the identical-spec cache keys on the physics version).
+    R"sql(
+ALTER TABLE results ADD COLUMN physics_version INTEGER NOT NULL DEFAULT 0;
+ALTER TABLE results ADD COLUMN pileflow_version TEXT NOT NULL DEFAULT '';
+ALTER TABLE results ADD COLUMN revision TEXT NOT NULL DEFAULT '';
+ALTER TABLE results ADD COLUMN compiler TEXT NOT NULL DEFAULT '';
+ALTER TABLE results ADD COLUMN flags TEXT NOT NULL DEFAULT '';
+)sql",
+    // 2 -> 3: the answers to submits that carried a request id, so that a retry of one
+    // returns the first answer instead of queueing its jobs again. Written in the submit's
+    // own transaction; pruned after protocol::kRequestIdKeep.
+    R"sql(
+CREATE TABLE submit_requests (
+  owner TEXT NOT NULL,
+  request_id TEXT NOT NULL,
+  answer TEXT NOT NULL,
+  created_unix REAL NOT NULL,
+  PRIMARY KEY (owner, request_id)
+);
+CREATE INDEX submit_requests_by_age ON submit_requests(created_unix);
+)sql",
 };
 
 int user_version(Database& db) {

@@ -4,7 +4,10 @@
 #include <cmath>
 #include <sstream>
 
+#include <nlohmann/json.hpp>
+
 #include "core/job/spec.h"
+#include "core/util/build_info.h"
 #include "server/protocol.h"
 #include "server/schema.h"
 
@@ -125,12 +128,32 @@ int Store::schema_version() {
 }
 
 std::vector<SubmitOutcome> Store::submit(const std::vector<proto::JobSpec>& specs, const std::string& owner,
-                                         bool force) {
+                                         bool force, const std::string& request_id) {
   std::lock_guard lock(mutex_);
   Transaction transaction(db_);
+  const double started = unix_now();
+  if (!request_id.empty()) {
+    auto prune = db_.prepare("DELETE FROM submit_requests WHERE created_unix < ?");
+    prune.bind(1, started - std::chrono::duration<double>(protocol::kRequestIdKeep).count());
+    prune.run();
+    auto seen = db_.prepare("SELECT answer FROM submit_requests WHERE owner = ? AND request_id = ?");
+    seen.bind(1, owner).bind(2, request_id);
+    if (seen.step()) {
+      std::vector<SubmitOutcome> first;
+      for (const auto& o : nlohmann::json::parse(seen.column_text(0))) {
+        first.push_back({o.at("id").get<std::int64_t>(), o.at("existed").get<bool>(), o.at("note").get<std::string>()});
+      }
+      return first;  // the transaction rolls back: nothing changed
+    }
+  }
+  const auto physics = static_cast<std::int64_t>(util::kPhysicsVersion);
   auto find = db_.prepare(
-      "SELECT id FROM jobs WHERE spec_hash = ? AND state IN ('queued','running','succeeded') "
-      "ORDER BY (state = 'succeeded') DESC, id LIMIT 1");
+      "SELECT j.id FROM jobs j LEFT JOIN results r ON r.job_id = j.id WHERE j.spec_hash = ?1 AND "
+      "(j.state IN ('queued','running') OR (j.state = 'succeeded' AND r.physics_version = ?2)) "
+      "ORDER BY (j.state = 'succeeded') DESC, j.id LIMIT 1");
+  auto stale = db_.prepare(
+      "SELECT j.id, r.physics_version, r.pileflow_version FROM jobs j JOIN results r ON r.job_id = j.id "
+      "WHERE j.spec_hash = ?1 AND j.state = 'succeeded' ORDER BY j.id DESC LIMIT 1");
   auto insert = db_.prepare(
       "INSERT INTO jobs (state, owner, preset, spec, spec_hash, submitted_unix) VALUES ('queued', ?, ?, ?, ?, ?)");
   std::vector<SubmitOutcome> outcomes;
@@ -138,22 +161,39 @@ std::vector<SubmitOutcome> Store::submit(const std::vector<proto::JobSpec>& spec
   const double now = unix_now();
   for (const auto& spec : specs) {
     const std::string hash = job::spec_hash(spec);
+    std::string note;
     if (!force) {
-      find.bind(1, hash);
+      find.bind(1, hash).bind(2, physics);
       if (find.step()) {
-        outcomes.push_back({find.column_int(0), true});
+        outcomes.push_back({find.column_int(0), true, {}});
         find.reset();
         continue;
       }
       find.reset();
+      stale.bind(1, hash);
+      if (stale.step()) {
+        const std::string version = stale.column_text(2);
+        note = "job " + std::to_string(stale.column_int(0)) + " has this spec's result from physics version " +
+               std::to_string(stale.column_int(1)) + " (pileflow " + (version.empty() ? "unknown" : version) +
+               "); this pileflowd has physics version " + std::to_string(physics) + ", so it runs anew";
+      }
+      stale.reset();
     }
     std::string bytes;
     spec.SerializeToString(&bytes);
     insert.bind(1, owner).bind(2, spec.preset()).bind_blob(3, bytes).bind(4, hash).bind(5, now);
     insert.run();
     const auto id = db_.last_insert_id();
-    outcomes.push_back({id, false});
-    append_event_locked(id, "state", "queued by " + owner + " (spec " + hash + ")", 0.0);
+    outcomes.push_back({id, false, note});
+    append_event_locked(id, "state", "queued by " + owner + " (spec " + hash + ")" + (note.empty() ? "" : "; " + note),
+                        0.0);
+  }
+  if (!request_id.empty()) {
+    nlohmann::json answer = nlohmann::json::array();
+    for (const auto& o : outcomes) answer.push_back({{"id", o.id}, {"existed", o.existed}, {"note", o.note}});
+    auto remember = db_.prepare("INSERT INTO submit_requests (owner, request_id, answer, created_unix) VALUES (?, ?, ?, ?)");
+    remember.bind(1, owner).bind(2, request_id).bind(3, answer.dump()).bind(4, started);
+    remember.run();
   }
   transaction.commit();
   return outcomes;
@@ -304,12 +344,16 @@ void Store::finish_succeeded(std::int64_t id, const job::Output& output) {
   result.SerializeToString(&bytes);
   auto insert = db_.prepare(
       "INSERT INTO results (job_id, result, state_hash, repose_slope, grains_initial, grains_removed, wall_s, "
-      "summary_json) VALUES (?, ?, ?, ?, ?, ?, ?, ?)");
+      "summary_json, physics_version, pileflow_version, revision, compiler, flags) "
+      "VALUES (?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?)");
   insert.bind(1, id).bind_blob(2, bytes).bind(3, result.state_hash());
   bind_finite(insert, 4, result.repose_slope());
   insert.bind(5, static_cast<std::int64_t>(result.grains_initial()));
   insert.bind(6, static_cast<std::int64_t>(result.grains_removed()));
   insert.bind(7, result.wall_s()).bind(8, result.summary_json());
+  const proto::Provenance& p = result.provenance();
+  insert.bind(9, static_cast<std::int64_t>(p.physics_version())).bind(10, p.version()).bind(11, p.revision());
+  insert.bind(12, p.compiler()).bind(13, p.flags());
   insert.run();
 
   auto fit = db_.prepare(

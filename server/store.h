@@ -20,6 +20,7 @@ namespace pileflow::server {
 struct SubmitOutcome {
   std::int64_t id = 0;
   bool existed = false;
+  std::string note;  // why an identical spec with a stored result runs anew (another physics version)
 };
 
 struct ListFilter {
@@ -53,9 +54,13 @@ class Store {
   int schema_version();
 
   // Specs must be validated. Identical specs (same spec_hash) that are queued, running or
-  // succeeded are returned instead of new jobs unless force. One transaction for all.
+  // succeeded with this build's physics version are returned instead of new jobs unless
+  // force; a succeeded one of another physics version is kept and the spec runs anew (the
+  // outcome's note says why). One transaction for all.
+  // With a request_id, the first answer to (owner, request_id) is kept, and a later submit
+  // with the same pair returns it unchanged and queues nothing.
   std::vector<SubmitOutcome> submit(const std::vector<proto::JobSpec>& specs, const std::string& owner,
-                                    bool force);
+                                    bool force, const std::string& request_id = {});
 
   std::optional<proto::JobInfo> job(std::int64_t id, bool with_result);
   std::vector<proto::JobInfo> list(const ListFilter& filter);

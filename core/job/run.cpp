@@ -10,6 +10,7 @@
 #include "core/job/spec.h"
 #include "core/ndt/from_spec.h"
 #include "core/ndt/solve.h"
+#include "core/util/build_info.h"
 
 namespace pileflow::job {
 namespace {
@@ -120,18 +121,40 @@ Output run_ndt_job(const proto::JobSpec& spec, const Hooks& hooks, const RunOpti
 
 }  // namespace
 
+proto::Provenance provenance() {
+  const util::BuildInfo& b = util::build_info();
+  proto::Provenance p;
+  p.set_version(b.version);
+  p.set_revision(b.revision);
+  p.set_compiler(b.compiler);
+  p.set_flags(b.flags);
+  p.set_build_type(b.build_type);
+  p.set_physics_version(static_cast<std::uint32_t>(b.physics_version));
+  return p;
+}
+
+nlohmann::json provenance_json(const proto::Provenance& p) {
+  return {{"version", p.version()},   {"revision", p.revision()},     {"compiler", p.compiler()},
+          {"flags", p.flags()},       {"build_type", p.build_type()}, {"physics_version", p.physics_version()}};
+}
+
 Output run(const proto::JobSpec& spec, const Hooks& hooks, const RunOptions& options) {
   validate(spec);
+  Output out;
   switch (spec.model()) {
     case proto::MODEL_DEM:
-      return run_dem_job(spec, hooks, options);
+      out = run_dem_job(spec, hooks, options);
+      break;
     case proto::MODEL_NDT:
-      return run_ndt_job(spec, hooks, options);
+      out = run_ndt_job(spec, hooks, options);
+      break;
     case proto::Model_INT_MIN_SENTINEL_DO_NOT_USE_:
     case proto::Model_INT_MAX_SENTINEL_DO_NOT_USE_:
-      break;
+      throw SpecError("model", std::to_string(spec.model()), "dem or ndt");
   }
-  throw SpecError("model", std::to_string(spec.model()), "dem or ndt");
+  *out.result.mutable_provenance() = provenance();
+  out.summary["provenance"] = provenance_json(out.result.provenance());
+  return out;
 }
 
 }  // namespace pileflow::job

@@ -61,6 +61,10 @@ struct RunOptions {
   const ndt::SampledProfile* initial_profile = nullptr;
 };
 
+// This build's provenance (core/util/build_info.h), as stored with every result.
+proto::Provenance provenance();
+nlohmann::json provenance_json(const proto::Provenance& p);
+
 struct Output {
   proto::Result result;                      // summary numbers and fits
   nlohmann::json summary;                    // what `pileflow run --json` prints

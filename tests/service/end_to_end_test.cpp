@@ -6,6 +6,7 @@
 
 #include <gtest/gtest.h>
 
+#include "core/util/build_info.h"
 #include "tests/service/harness.h"
 
 namespace pileflow::testing {
@@ -31,6 +32,16 @@ void end_to_end(const std::string& preset, const std::string& duration, std::siz
   EXPECT_DOUBLE_EQ(job["progress"].get<double>(), 1.0);
   EXPECT_EQ(job["state_hash"].get<std::string>().size(), 16u);
   for (const char* fit : {"ndt_bulk", "ndt_bulk_mu_fixed", "ndt_surface", "layer"}) EXPECT_TRUE(job["fits"].contains(fit)) << fit;
+  // Provenance: the build that computed it (this one), in show and in export.
+  const util::BuildInfo& build = util::build_info();
+  EXPECT_EQ(job["provenance"]["version"], build.version) << job.dump();
+  EXPECT_EQ(job["provenance"]["revision"], build.revision);
+  EXPECT_EQ(job["provenance"]["compiler"], build.compiler);
+  EXPECT_EQ(job["provenance"]["flags"], build.flags);
+  EXPECT_EQ(job["provenance"]["physics_version"], util::kPhysicsVersion);
+  const auto shown = daemon.client({"show", std::to_string(id)});
+  EXPECT_NE(shown.out.find("computed by pileflow " + build.version + " (revision " + build.revision), std::string::npos)
+      << shown.out;
 
   const auto events = daemon.client_json({"events", std::to_string(id)});
   std::set<std::string> kinds;
@@ -51,8 +62,13 @@ void end_to_end(const std::string& preset, const std::string& duration, std::siz
   EXPECT_NE(human.out.find("restitution"), std::string::npos);
 
   const auto exported = daemon.client_json({"export", std::to_string(id), "--out", (dir / "export").string()});
-  for (const char* file : {"measurements.csv", "profiles.csv", "velocity_profiles.csv", "fits.json", "job.json"}) {
+  for (const char* file : {"measurements.csv", "profiles.csv", "velocity_profiles.csv", "fits.json", "job.json",
+                           "provenance.json"}) {
     EXPECT_TRUE(std::filesystem::exists(dir / "export" / file)) << file;
+  }
+  {
+    std::ifstream provenance(dir / "export" / "provenance.json");
+    EXPECT_EQ(nlohmann::json::parse(provenance), job["provenance"]);
   }
   const auto plotted = daemon.client({"plot", std::to_string(id), "--out", (dir / "plots").string(), "--json"});
   ASSERT_EQ(plotted.exit_code, 0) << plotted.err;
