@@ -35,6 +35,14 @@ if(PILEFLOW_WERROR)
   add_compile_options(-Werror)
 endif()
 
+# libFuzzer targets (fuzz/, scripts/fuzz): clang only. The whole build is then instrumented
+# for coverage and sanitized; the replay of the seed corpora is part of every build.
+option(PILEFLOW_FUZZ "Build the libFuzzer targets (clang)" OFF)
+if(PILEFLOW_FUZZ)
+  add_compile_options(-fsanitize=fuzzer-no-link,address,undefined -fno-sanitize-recover=undefined)
+  add_link_options(-fsanitize=address,undefined)
+endif()
+
 add_subdirectory(proto)
 add_subdirectory(core)
 add_subdirectory(server)
@@ -44,4 +52,5 @@ include(CTest)
 if(BUILD_TESTING)
   add_subdirectory(tests)
 endif()
+add_subdirectory(fuzz)
 add_subdirectory(bench)

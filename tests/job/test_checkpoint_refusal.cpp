@@ -3,12 +3,14 @@
 // warning event) and ends with the uninterrupted state_hash.
 #include <gtest/gtest.h>
 
+#include <cstdio>
 #include <cstring>
 
 #include "core/job/dem_job.h"
 #include "core/job/run.h"
 #include "core/job/spec.h"
 #include "core/util/build_info.h"
+#include "fuzz/checkpoint_seal.h"
 
 namespace pileflow::job {
 namespace {
@@ -86,6 +88,7 @@ TEST(CheckpointRefusal, EverySingleByteChangedIsRefused) {
     }
   }
   EXPECT_EQ(tried, 3 * good.size());
+  std::printf("checkpoint of %zu bytes: all %zu single-byte changes refused\n", good.size(), tried);
 }
 
 TEST(CheckpointRefusal, EveryCutIsRefused) {
@@ -109,6 +112,8 @@ TEST(CheckpointRefusal, ContentChecksHoldWithoutTheChecksum) {
   }
   // Among them, the magic and the build id, so at least those bytes are refused.
   EXPECT_GE(refusals, 4 + 8 + util::build_id().size());
+  std::printf("without the checksum: %zu of %zu single-byte changes refused by the content checks, none crashed\n",
+              refusals, good.size());
 }
 
 TEST(CheckpointRefusal, CorruptCheckpointStartsOverWithAWarningAndTheUninterruptedHash) {
@@ -145,6 +150,18 @@ TEST(CheckpointRefusal, CheckpointOfAnotherSpecStartsOver) {
   EXPECT_EQ(hash, fresh);
   ASSERT_EQ(warnings.size(), 1U);
   EXPECT_NE(warnings[0].find("different job spec"), std::string::npos) << warnings[0];
+}
+
+// The fuzz target seals checkpoint bodies as this build would (fuzz/checkpoint_seal.h): the
+// body of a real checkpoint, sealed again, must be accepted, or the fuzzer would only ever
+// reach the envelope checks.
+TEST(CheckpointRefusal, FuzzSealOfARealBodyIsAccepted) {
+  const std::string& good = middle_checkpoint();
+  ASSERT_EQ(fuzz::tiny_spec().SerializeAsString(), tiny_spec().SerializeAsString());
+  const std::size_t header = fuzz::header_size(tiny_spec());
+  const std::string body = good.substr(header, good.size() - header - 8);
+  EXPECT_EQ(fuzz::seal(body, tiny_spec()), good);
+  EXPECT_FALSE(refused(fuzz::seal(body, tiny_spec())));
 }
 
 }  // namespace
