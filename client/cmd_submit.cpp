@@ -160,7 +160,7 @@ void register_sweep(CLI::App& app, int& exit_code) {
       for (bool existed : reply.existed()) existing += existed ? 1 : 0;
       if (options->common.json) {
         nlohmann::json out = {{"ids", reply.ids()}, {"existed", reply.existed()}, {"count", reply.ids_size()}};
-        out["notes"] = reply.notes();
+        out["notes"] = std::vector<std::string>(reply.notes().begin(), reply.notes().end());
         std::cout << out.dump() << "\n";
       } else {
         std::cout << reply.ids_size() << " jobs (" << reply.ids_size() - existing << " queued, " << existing

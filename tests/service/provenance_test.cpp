@@ -61,7 +61,7 @@ std::int64_t run_to_success(Store& store, const proto::JobSpec& spec, bool force
 }
 
 // Turns a current store back into the layout of schema 1: results without the provenance
-// columns, result blobs without provenance, user_version 1.
+// columns, result blobs without provenance, no submit_requests table, user_version 1.
 void downgrade_to_schema_1(const std::filesystem::path& path) {
   Database db(path.string());
   std::vector<std::pair<std::int64_t, std::string>> blobs;
@@ -82,6 +82,7 @@ void downgrade_to_schema_1(const std::filesystem::path& path) {
   for (const char* column : {"physics_version", "pileflow_version", "revision", "compiler", "flags"}) {
     db.exec(std::string("ALTER TABLE results DROP COLUMN ") + column);
   }
+  db.exec("DROP TABLE submit_requests");  // schema 3
   db.exec("PRAGMA user_version = 1");
 }
 

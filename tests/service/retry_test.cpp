@@ -7,6 +7,7 @@
 
 #include <gtest/gtest.h>
 #include <zmq.hpp>
+#include <zmq_addon.hpp>
 
 #include "server/sqlite.h"
 #include "tests/service/harness.h"
@@ -39,11 +40,18 @@ class LossyProxy {
     std::vector<zmq::pollitem_t> items = {{front_.handle(), 0, ZMQ_POLLIN, 0}, {back_.handle(), 0, ZMQ_POLLIN, 0}};
     while (!stop_) {
       zmq::poll(items, std::chrono::milliseconds(50));
+      // One client at a time, in lock step (REQ): the proxy passes [empty][body] on to the
+      // daemon as a REQ would, and routes the reply to the identity of the latest request.
       if (items[0].revents & ZMQ_POLLIN) {
         std::vector<zmq::message_t> frames;
         (void)zmq::recv_multipart(front_, std::back_inserter(frames));
+        if (frames.size() != 3) continue;
+        client_ = frames[0].to_string();
         ++requests_;
-        zmq::send_multipart(back_, frames);
+        std::vector<zmq::message_t> out;
+        out.emplace_back();
+        out.push_back(std::move(frames[2]));
+        zmq::send_multipart(back_, out);
       }
       if (items[1].revents & ZMQ_POLLIN) {
         std::vector<zmq::message_t> frames;
@@ -52,7 +60,11 @@ class LossyProxy {
           ++dropped_;
           continue;
         }
-        zmq::send_multipart(front_, frames);
+        std::vector<zmq::message_t> out;
+        out.emplace_back(client_.data(), client_.size());
+        out.emplace_back();
+        out.push_back(std::move(frames.back()));
+        zmq::send_multipart(front_, out);
       }
     }
   }
@@ -62,6 +74,7 @@ class LossyProxy {
   zmq::socket_t back_{context_, zmq::socket_type::dealer};
   int port_ = 0;
   int drop_;
+  std::string client_;
   std::atomic<int> dropped_{0}, requests_{0};
   std::atomic<bool> stop_{false};
   std::thread thread_;
