@@ -95,7 +95,9 @@ World WorldCodec::read(ByteReader& in, int threads) {
   // the grains in order with each pair's second grain in its block or the next.
   bool ranges_consistent = c.pair_begin.empty() || (c.pair_begin.front() == 0 && c.pair_begin.back() == c.first.size());
   for (std::size_t i = 0; ranges_consistent && i + 1 < c.pair_begin.size(); ++i) {
-    ranges_consistent = c.pair_begin[i] <= c.pair_begin[i + 1];
+    // Bounded by the pair count before the loop below reads first[] up to it: a later
+    // decrease back to the right end must not let an early range run past the pairs.
+    ranges_consistent = c.pair_begin[i] <= c.pair_begin[i + 1] && c.pair_begin[i + 1] <= c.first.size();
     for (std::uint32_t p = c.pair_begin[i]; ranges_consistent && p < c.pair_begin[i + 1]; ++p) {
       ranges_consistent = c.first[p] == i;
     }
