@@ -12,6 +12,7 @@
 #include "client/spec_fields.h"
 #include "core/analysis/lab_file.h"
 #include "core/dem/blowup.h"
+#include "core/job/run.h"
 #include "core/job/spec.h"
 
 namespace pileflow::client {
@@ -181,6 +182,7 @@ nlohmann::json job_json(const proto::JobInfo& job, bool with_spec) {
     out["simulated_s"] = r.simulated_s();
     out["wall_s"] = r.wall_s();
     out["fits"] = fits_json(r);
+    out["provenance"] = job::provenance_json(r.provenance());
   } else {
     out["state_hash"] = "";
     out["fits"] = nlohmann::json::object();
