@@ -70,7 +70,7 @@ World WorldCodec::read(ByteReader& in, int threads) {
   if (!consistent) throw std::runtime_error("checkpoint is inconsistent (array sizes differ)");
   const WorldConfig& config = w.config_;
   const auto positive = [](double v) { return std::isfinite(v) && v > 0.0; };
-  if ((config.dimension != 2 && config.dimension != 3) || !positive(config.dt) || !std::isfinite(config.gravity) ||
+  if ((config.dimension != 2 && config.dimension != 3) || !plausible(config.law) || !positive(config.dt) || !std::isfinite(config.gravity) ||
       !std::isfinite(config.skin) || !(config.skin >= 0.0) || std::isnan(config.removal_radius) ||
       !std::isfinite(w.time_origin_)) {
     throw std::runtime_error("checkpoint is inconsistent (world configuration)");

@@ -2,6 +2,7 @@
 
 #include <cmath>
 #include <cstdio>
+#include <cstring>
 
 namespace pileflow::dem {
 namespace {
@@ -89,6 +90,22 @@ ContactLaw derive_contact_law(const ContactParameters& p) { return derive(p, Con
 
 double collision_time(const ContactLaw& law) {
   return std::visit([](const auto& l) { return l.collision_time; }, law);
+}
+
+bool same_bits(const ContactLaw& a, const ContactLaw& b) {
+  if (a.index() != b.index()) return false;
+  return std::visit(
+      [&](const auto& law) {
+        using Law = std::decay_t<decltype(law)>;
+        return std::memcmp(&law, &std::get<Law>(b), sizeof(Law)) == 0;
+      },
+      a);
+}
+
+bool plausible(const ContactLaw& law) {
+  if (law.index() >= std::variant_size_v<ContactLaw>) return false;
+  const double t_col = collision_time(law), mu = friction(law);
+  return std::isfinite(t_col) && t_col > 0.0 && std::isfinite(mu) && mu >= 0.0;
 }
 
 double friction(const ContactLaw& law) {

@@ -60,6 +60,11 @@ ContactLaw derive_contact_law(const ContactParameters& p);
 
 // The collision time of the law that the step is a fraction of (SPEC §3: dt = t_col / n).
 double collision_time(const ContactLaw& law);
+// Whether two laws are the same law with the same constants, bit for bit (a checkpoint
+// against its spec), and whether a law read back from bytes is one of the registry's with
+// finite constants.
+bool same_bits(const ContactLaw& a, const ContactLaw& b);
+bool plausible(const ContactLaw& law);
 // The law's friction (shared by every law) and its registry row.
 double friction(const ContactLaw& law);
 const LawInfo& law_info(const ContactLaw& law);

@@ -268,10 +268,7 @@ JobState decode_state(ByteReader& in, const CheckpointBounds& bounds, int thread
   s.world.emplace(dem::WorldCodec::read(in, threads));
   const dem::WorldConfig& got = s.world->config();
   const dem::WorldConfig& want = bounds.config;
-  if (got.dimension != want.dimension || !same_bits(got.law.normal_stiffness, want.law.normal_stiffness) ||
-      !same_bits(got.law.tangential_stiffness, want.law.tangential_stiffness) ||
-      !same_bits(got.law.normal_damping, want.law.normal_damping) || !same_bits(got.law.friction, want.law.friction) ||
-      !same_bits(got.dt, want.dt) || !same_bits(got.gravity, want.gravity) || !same_bits(got.skin, want.skin) ||
+  if (got.dimension != want.dimension || !dem::same_bits(got.law, want.law) || !same_bits(got.dt, want.dt) || !same_bits(got.gravity, want.gravity) || !same_bits(got.skin, want.skin) ||
       !same_bits(got.removal_radius, want.removal_radius) ||
       !same_bits(got.max_overlap_fraction, want.max_overlap_fraction) ||
       !same_bits(got.floor.amplitude, want.floor.amplitude) ||
