@@ -26,6 +26,7 @@ find_package(cppzmq REQUIRED)
 find_package(CLI11 REQUIRED)
 find_package(nlohmann_json REQUIRED)
 find_package(GTest REQUIRED)
+find_package(ZLIB REQUIRED)
 find_package(benchmark QUIET)
 
 add_compile_options(-Wall -Wextra -Wpedantic)

@@ -6,9 +6,12 @@
 #include <iostream>
 #include <map>
 
+#include "client/cmd_common.h"
 #include "client/command.h"
 #include "core/analysis/analysis.h"
 #include "core/analysis/number_text.h"
+#include "core/job/dump_job.h"
+#include "server/checkpoint_file.h"
 
 namespace pileflow::client {
 namespace {
@@ -24,6 +27,10 @@ struct AnalyzeOptions {
   std::string detrend = "quadratic";
   double flux_window_s = 0.1;
   double slope_half_window_mm = 5.0;
+  std::string format = "lab";
+  job::DumpSetup dump;
+  std::string up = "z";
+  bool radii_given = false;
 };
 
 nlohmann::json number(double v) { return std::isfinite(v) ? nlohmann::json(v) : nlohmann::json(nullptr); }
@@ -135,7 +142,35 @@ void print_table(const LabAnalysis& lab, std::ostream& out) {
   for (const auto& warning : lab.warnings) out << "WARNING: " << warning << "\n";
 }
 
+// A LAMMPS/LIGGGHTS dump: the analysis of our own DEM jobs on its grains.
+int run_analyze_dump(const AnalyzeOptions& options) {
+  job::DumpSetup setup = options.dump;
+  if (options.up.size() != 1) throw std::invalid_argument("invalid --up = " + options.up + ": allowed y or z");
+  setup.up = options.up[0];
+  setup.flux_window_s = options.flux_window_s;
+  setup.slope_half_window_mm = options.slope_half_window_mm;
+  if (options.radii_given) setup.radii_mm = options.radii_mm;
+  const auto frames = interop::read_lammps_dump(options.file);
+  const job::Output out = job::analyze_dump(frames, setup);
+  if (!options.out_dir.empty()) {
+    fs::create_directories(options.out_dir);
+    for (const auto& [name, content] : out.files) {
+      server::write_file_atomically(fs::path(options.out_dir) / name, content);
+    }
+    server::write_file_atomically(fs::path(options.out_dir) / "summary.json", out.summary.dump(2) + "\n");
+  }
+  if (options.json) {
+    std::cout << out.summary.dump() << "\n";
+  } else {
+    std::cout << options.file << ": " << out.summary["frames"].dump() << " frames from step " << setup.start_step
+              << " on, velocity profiles from " << out.summary.value("velocity_profiles_from", "") << "\n";
+    print_run_summary(out.summary);
+  }
+  return 0;
+}
+
 int run_analyze(const AnalyzeOptions& options) {
+  if (options.format == "lammps-dump") return run_analyze_dump(options);
   std::ifstream in(options.file);
   if (!in) throw std::runtime_error("cannot open '" + options.file + "'");
   const LabProfiles profiles = read_lab_profiles(in, options.file);
@@ -165,11 +200,37 @@ int run_analyze(const AnalyzeOptions& options) {
 
 const RegisterCommand analyze_command([](CLI::App& app, int& exit_code) {
   auto options = std::make_shared<AnalyzeOptions>();
-  CLI::App* command = app.add_subcommand("analyze", "Analyse a laboratory profile file (SPEC §7.2-§7.4, §7.7, §8)");
-  command->add_option("FILE", options->file, "profile file in the '# pileflow-profiles v1' format")->required();
+  CLI::App* command = app.add_subcommand(
+      "analyze", "Analyse a laboratory profile file, or a LAMMPS/LIGGGHTS dump (--format lammps-dump)");
+  command->add_option("FILE", options->file,
+                      "profile file in the '# pileflow-profiles v1' format, or a LAMMPS text dump (plain or .gz)")
+      ->required();
+  command->add_option("--format", options->format, "lab (profile file, the default) or lammps-dump")
+      ->check(CLI::IsMember({"lab", "lammps-dump"}));
+  job::DumpSetup& dump = options->dump;
+  command->add_option("--dimension", dump.dimension, "dump: 2 (plane of x and the up axis) or 3")
+      ->check(CLI::IsMember({2, 3}));
+  command->add_option("--up", options->up, "dump: the axis against gravity, y or z");
+  command->add_option("--length-mm", dump.length_mm, "dump: its length unit in mm");
+  command->add_option("--time-s", dump.time_s, "dump: its time unit in s");
+  command->add_option("--timestep", dump.timestep, "dump: the run's time step in its time units");
+  command->add_option("--disk-radius-mm", dump.disk_radius_mm, "dump: the disk radius R in mm");
+  command->add_option("--amplitude-mm", dump.amplitude_mm, "dump: the vibration amplitude A in mm");
+  command->add_option("--frequency-hz", dump.frequency_hz, "dump: the vibration frequency f in Hz");
+  command->add_option("--grain-diameter-mm", dump.grain_diameter_mm,
+                      "dump: largest grain diameter d in mm (default: the largest in the dump; needed without a "
+                      "diameter or radius column)");
+  command->add_option("--repose-slope", dump.repose_slope, "dump: tan(theta_c) (default: measured on the first frame)");
+  command->add_option("--start-step", dump.start_step, "dump: the step that is t = 0 (end of the ramp)");
+  command->add_option("--exclude-type", dump.exclude_types, "dump: atom types to leave out (floor grains)")
+      ->delimiter(',');
+  command->add_option("--column-width-mm", dump.column_width_mm, "dump: velocity-profile column width in mm");
+  command->add_option("--velocity-periods", dump.velocity_periods, "dump: displacement window in vibration periods");
   command->add_flag("--json", options->json, "print the result as JSON");
   command->add_option("--out", options->out_dir, "also write measurements.csv, surface_velocity.csv, fits.json here");
-  command->add_option("--r", options->radii_mm, "analysis radii in mm, comma-separated")->delimiter(',');
+  command->add_option("--r", options->radii_mm, "analysis radii in mm, comma-separated")
+      ->delimiter(',')
+      ->each([options](const std::string&) { options->radii_given = true; });
   command->add_option("--detrend", options->detrend, "pattern-matching detrend: quadratic or linear (the study's)")
       ->check(CLI::IsMember({"quadratic", "linear"}));
   command->add_option("--flux-window", options->flux_window_s, "flux window dt_s in s")->check(CLI::PositiveNumber);

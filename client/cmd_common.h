@@ -46,6 +46,9 @@ std::string preset_help();
 proto::JobSpec spec_from_options(const std::string& preset, const std::string& spec_file,
                                  const std::vector<std::string>& assignments);
 
+// The text form of a run's JSON summary (pileflow run, pileflow analyze of a dump).
+void print_run_summary(const nlohmann::json& summary);
+
 proto::JobInfo show_job(Connection& connection, std::int64_t id);
 
 }  // namespace pileflow::client

@@ -18,6 +18,7 @@
 #include "client/progress_bar.h"
 #include "core/dem/blowup.h"
 #include "core/dem/scene.h"
+#include "core/job/lammps_export.h"
 #include "core/job/run.h"
 #include "core/job/spec.h"
 #include "server/checkpoint_file.h"
@@ -40,6 +41,7 @@ struct RunArgs {
   bool json = false;
   std::string calibrated_from;  // a DEM job's --out directory or daemon job id
   std::string endpoint;
+  std::string export_lammps_dir;
 };
 
 std::string read_file(const std::string& path) {
@@ -66,23 +68,6 @@ proto::JobSpec build_spec(const RunArgs& args) {
   }
   for (const auto& a : args.assignments) job::apply_assignment(spec, a);
   return spec;
-}
-
-void print_human(const nlohmann::json& s) {
-  std::printf("model %s, %dD: %s grains, %s removed, repose slope %s\n", s.value("model", "").c_str(),
-              s.value("dimension", 0), s["grains_initial"].dump().c_str(), s["grains_removed"].dump().c_str(),
-              s["repose_slope"].dump().c_str());
-  std::printf("%s steps, %.3f s simulated in %.2f s wall (%.3g grain-steps/s), state %s\n",
-              s["steps"].dump().c_str(), s.value("simulated_s", 0.0), s.value("wall_s", 0.0),
-              s.value("grain_steps_per_s", 0.0), s.value("state_hash", "").c_str());
-  std::printf("%-10s %14s %14s\n", "parameter", "value", "std error");
-  for (const char* name : {"c", "mu", "c0", "a"}) {
-    const auto& f = s["fits"];
-    auto show = [&](const std::string& key) {
-      return f.contains(key) && f[key].is_number() ? f[key].get<double>() : std::nan("");
-    };
-    std::printf("%-10s %14.5g %14.5g\n", name, show(name), show(std::string(name) + "_err"));
-  }
 }
 
 int run_scene_command(const RunArgs& args) {
@@ -136,6 +121,15 @@ int run_job_command(const RunArgs& args) {
     hooks.checkpoint = [&](std::string&& bytes) { server::write_file_atomically(args.checkpoint_file, bytes); };
     if (args.checkpoint_every_s > 0) hooks.checkpoint_every = std::chrono::duration<double>(args.checkpoint_every_s);
   }
+  if (!args.export_lammps_dir.empty()) {
+    if (spec.model() != proto::MODEL_DEM) throw std::invalid_argument("--export-lammps needs model = dem");
+    hooks.settled = [&](const dem::World& world) {
+      fs::create_directories(args.export_lammps_dir);
+      for (const auto& [name, content] : job::lammps_export(spec, world)) {
+        server::write_file_atomically(fs::path(args.export_lammps_dir) / name, content);
+      }
+    };
+  }
   std::string resume;
   job::RunOptions options;
   options.threads = args.threads;
@@ -167,7 +161,7 @@ int run_job_command(const RunArgs& args) {
       std::printf("calibrated from %s (%s fit): c = %.5g, mu = %.5g\n", calibration->source.c_str(),
                   calibration->fit.c_str(), calibration->c, calibration->mu);
     }
-    print_human(out.summary);
+    print_run_summary(out.summary);
     if (!args.out_dir.empty()) std::printf("outputs in %s\n", args.out_dir.c_str());
   }
   return 0;
@@ -191,6 +185,8 @@ const RegisterCommand kRun([](CLI::App& app, int& exit_code) {
                   "model=ndt with c and mu from a finished DEM job: its --out DIR, or a pileflowd job id "
                   "(with ndt_initial=job:..., that job's settled profile is the initial pile)");
   cmd->add_option("--endpoint", args->endpoint, "pileflowd endpoint for --calibrated-from ID");
+  cmd->add_option("--export-lammps", args->export_lammps_dir,
+                  "write the settled pile as a LAMMPS data file and input script (pile.data, in.pile) here");
   cmd->callback([args, &exit_code] {
     try {
       exit_code = args->scene.empty() ? run_job_command(*args) : run_scene_command(*args);

@@ -34,4 +34,8 @@ SlopeAt slope_at(const ProfileGrid& grid, const std::vector<double>& h, double r
   return out;
 }
 
+double repose_slope_of(const ProfileGrid& grid, const std::vector<double>& h, double disk_radius_mm) {
+  return slope_at(grid, h, 0.5 * disk_radius_mm, 0.3 * disk_radius_mm).slope;
+}
+
 }  // namespace pileflow::analysis

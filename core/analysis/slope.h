@@ -24,4 +24,8 @@ struct SlopeAt {
 SlopeAt slope_at(const ProfileGrid& grid, const std::vector<double>& h, double r_mm,
                  double half_window_mm);
 
+// tan(theta_c) of a settled pile on a disk of radius R: one line over r in [0.2 R, 0.8 R]
+// (SPEC §6.2), the same for our own runs and imported dumps.
+double repose_slope_of(const ProfileGrid& grid, const std::vector<double>& h, double disk_radius_mm);
+
 }  // namespace pileflow::analysis

@@ -124,4 +124,17 @@ SurfaceProfile surface_profile(const GrainFrame& frame, Geometry geometry, doubl
   return p;
 }
 
+ProfileGrid pile_profile_grid(Geometry geometry, double disk_radius_mm, double grain_d_mm) {
+  ProfileGrid grid;
+  grid.geometry = geometry;
+  grid.pitch_mm = grain_d_mm;
+  grid.r0_mm = 0.5 * grain_d_mm;  // bin centres (i + 0.5) d, SPEC §7.1
+  grid.size = static_cast<std::size_t>(std::ceil(disk_radius_mm / grain_d_mm));
+  return grid;
+}
+
+std::vector<double> pile_profile(const GrainFrame& frame, const ProfileGrid& grid, double grain_d_mm) {
+  return surface_profile(frame, grid.geometry, grid.pitch_mm, grid.size, grain_d_mm).h_mm;
+}
+
 }  // namespace pileflow::analysis

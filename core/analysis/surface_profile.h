@@ -28,6 +28,13 @@ struct SurfaceProfile {
 SurfaceProfile surface_profile(const GrainFrame& frame, Geometry geometry, double bin_mm,
                                std::size_t bins, double grain_d_mm);
 
+// The profile grid of a pile on a disk of radius R with largest grain diameter d: bins of
+// width d centred at (i + 0.5) d, i < ceil(R / d). Our own grain frames and imported dumps
+// (core/job/dump_job.h) are both profiled on it with pile_profile.
+ProfileGrid pile_profile_grid(Geometry geometry, double disk_radius_mm, double grain_d_mm);
+// surface_profile(frame, grid.geometry, d, grid.size, d).h_mm on that grid.
+std::vector<double> pile_profile(const GrainFrame& frame, const ProfileGrid& grid, double grain_d_mm);
+
 // The 5-bin centred moving average used above, on its own.
 std::vector<double> moving_average_5(const std::vector<double>& raw);
 

@@ -58,17 +58,8 @@ analysis::Geometry geometry_of(const proto::JobSpec& spec) {
   return spec.dimension() == 2 ? analysis::Geometry::planar : analysis::Geometry::axisymmetric;
 }
 
-std::size_t profile_bins(const proto::JobSpec& spec) {
-  return static_cast<std::size_t>(std::ceil(spec.disk_radius_mm() / spec.grain_diameter_mm()));
-}
-
 analysis::ProfileGrid profile_grid(const proto::JobSpec& spec) {
-  analysis::ProfileGrid grid;
-  grid.geometry = geometry_of(spec);
-  grid.pitch_mm = spec.grain_diameter_mm();
-  grid.r0_mm = 0.5 * grid.pitch_mm;  // bin centres (i + 0.5) d, SPEC §7.1
-  grid.size = profile_bins(spec);
-  return grid;
+  return analysis::pile_profile_grid(geometry_of(spec), spec.disk_radius_mm(), spec.grain_diameter_mm());
 }
 
 double lab_time(const World& world, const units::LabScale& scale) {
@@ -94,9 +85,7 @@ analysis::GrainFrame frame_of(const World& world, const units::LabScale& scale, 
 
 std::vector<double> profile_now(const World& world, const proto::JobSpec& spec, const units::LabScale& scale) {
   const auto frame = frame_of(world, scale, [](std::size_t) { return true; });
-  return analysis::surface_profile(frame, geometry_of(spec), spec.grain_diameter_mm(), profile_bins(spec),
-                                   spec.grain_diameter_mm())
-      .h_mm;
+  return analysis::pile_profile(frame, profile_grid(spec), spec.grain_diameter_mm());
 }
 
 // The vibration schedule after the ramp, in time order (SPEC §6.3, §7).
@@ -334,8 +323,7 @@ class Runner {
     r.settle_time_s = scale_.time_to_lab(world.time() - state_.settle_start);
     r.settled_profile_mm = profile_now(world, spec_, scale_);
     const double radius = spec_.disk_radius_mm();
-    // Repose slope on the settled flanks: one line over r in [0.2 R, 0.8 R].
-    r.repose_slope = analysis::slope_at(r.series.grid, r.settled_profile_mm, 0.5 * radius, 0.3 * radius).slope;
+    r.repose_slope = analysis::repose_slope_of(r.series.grid, r.settled_profile_mm, radius);
     if (!settled) {
       note("warning", "pile did not settle within settle_max_s = " + std::to_string(spec_.settle_max_s()) +
                           " s (kinetic energy per grain " + std::to_string(world.kinetic_energy_per_free_grain()) +
@@ -348,6 +336,7 @@ class Runner {
     floor.ramp_start = world.time();
     floor.ramp_duration = scale_.time_to_core(spec_.ramp_s());
     floor.phase_origin = floor.ramp_start + floor.ramp_duration;
+    if (hooks_.settled) hooks_.settled(world);
     state_.phase = Phase::vibrating;
     maybe_checkpoint(true);
   }

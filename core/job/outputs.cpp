@@ -4,6 +4,7 @@
 #include <numbers>
 
 #include "core/analysis/writers.h"
+#include "core/job/dem_job.h"
 #include "core/job/spec.h"
 
 namespace pileflow::job {
@@ -28,6 +29,18 @@ analysis::LabHeader header_of(const proto::JobSpec& spec, double repose_slope) {
 }
 
 }  // namespace
+
+analysis::SimulationOptions analysis_options(const proto::JobSpec& spec, double repose_slope) {
+  analysis::SimulationOptions o;
+  o.geometry = spec.dimension() == 2 ? analysis::Geometry::planar : analysis::Geometry::axisymmetric;
+  o.radii_mm = analysis_radii_mm(spec);
+  o.slope_half_window_mm = spec.slope_half_window_mm();
+  o.flux_window_s = spec.flux_window_s();
+  o.v_vib_mm_s = v_vib_mm_s(spec);
+  o.repose_slope = repose_slope;
+  o.grain_d_mm = spec.grain_diameter_mm();
+  return o;
+}
 
 void fill_outputs(const proto::JobSpec& spec, const analysis::ProfileSeries& series,
                   const std::vector<double>& settled_profile_mm, const analysis::AnalysisResult& analysis,

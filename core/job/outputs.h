@@ -15,6 +15,10 @@ struct RunSummary {
   nlohmann::json mass_balance;  // DEM: profile volume against grains on the disk
 };
 
+// The analysis settings of a spec (radii, windows, v_vib, grain d) with the measured
+// repose slope.
+analysis::SimulationOptions analysis_options(const proto::JobSpec& spec, double repose_slope);
+
 // Fills out.files (profiles.csv, settled_profile.csv, measurements.csv,
 // velocity_profiles.csv, fits.json), out.result.fits and out.summary; out.result's run
 // numbers must be set before.

@@ -16,18 +16,6 @@ namespace {
 
 using Clock = std::chrono::steady_clock;
 
-analysis::SimulationOptions analysis_options(const proto::JobSpec& spec, double repose_slope) {
-  analysis::SimulationOptions o;
-  o.geometry = spec.dimension() == 2 ? analysis::Geometry::planar : analysis::Geometry::axisymmetric;
-  o.radii_mm = analysis_radii_mm(spec);
-  o.slope_half_window_mm = spec.slope_half_window_mm();
-  o.flux_window_s = spec.flux_window_s();
-  o.v_vib_mm_s = v_vib_mm_s(spec);
-  o.repose_slope = repose_slope;
-  o.grain_d_mm = spec.grain_diameter_mm();
-  return o;
-}
-
 std::vector<analysis::VelocityProfile> velocity_profiles(const proto::JobSpec& spec, const DemRecord& record) {
   std::vector<analysis::VelocityProfile> out;
   for (const VelocityWindow& w : record.velocity_windows) {

@@ -48,6 +48,9 @@ struct Hooks {
   std::function<bool()> interrupted;
   // Receives the serialised job state; resuming from it gives the uninterrupted result.
   std::function<void(std::string&& checkpoint)> checkpoint;
+  // Called once with the settled pile (DEM), the floor's ramp set to start at that instant:
+  // what `pileflow run --export-lammps` hands to LAMMPS (core/job/lammps_export.h).
+  std::function<void(const dem::World&)> settled;
   // Wall time between checkpoints; zero takes the spec's checkpoint_every_s.
   std::chrono::duration<double> checkpoint_every{0.0};
 };
