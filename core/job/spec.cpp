@@ -241,7 +241,6 @@ void validate(const proto::JobSpec& s) {
   require_range("velocity_periods", s.velocity_periods(), 1.0, 1e6);
   require_range("slope_half_window_mm", s.slope_half_window_mm(), 0.0, s.disk_radius_mm(), true);
   require_range("checkpoint_every_s", s.checkpoint_every_s(), 0.0, 1e7, true);
-  require_range("snapshot_every_s", s.snapshot_every_s(), 0.0, 1e4);
   if (s.model() == proto::MODEL_NDT) {
     require_range("ndt_c", s.ndt_c(), 0.0, 1e3, true);
     require_range("ndt_mu", s.ndt_mu(), 0.0, 10.0, true);
