@@ -91,6 +91,9 @@ nlohmann::json job_json(const proto::JobInfo& job, bool with_spec) {
     out["simulated_s"] = r.simulated_s();
     out["wall_s"] = r.wall_s();
     out["fits"] = fits_json(r);
+    // Files the daemon keeps beside its store (snapshots, the settled pile for LAMMPS).
+    const auto summary = nlohmann::json::parse(r.summary_json(), nullptr, false);
+    if (summary.is_object() && summary.contains("job_files")) out["job_files"] = summary["job_files"];
   } else {
     out["state_hash"] = "";
     out["fits"] = nlohmann::json::object();

@@ -13,6 +13,7 @@
 
 #include "client/cmd_common.h"
 #include "client/command.h"
+#include "client/snapshot_files.h"
 #include "core/analysis/lab_file.h"
 
 extern char** environ;
@@ -100,10 +101,12 @@ fs::path write_files(const proto::Reply& reply, const fs::path& out) {
   return out;
 }
 
-proto::Reply fetch_export(const CommonOptions& common, std::int64_t id) {
+proto::Reply fetch_export(const CommonOptions& common, std::int64_t id, bool snapshots = false, bool lammps = false) {
   Connection connection(common.resolved());
   proto::Request request;
   request.mutable_export_()->set_id(id);
+  request.mutable_export_()->set_snapshots(snapshots);
+  request.mutable_export_()->set_lammps(lammps);
   auto reply = connection.call(request);
   if (reply.jobs_size() != 1) throw std::runtime_error("pileflowd sent no job with the export");
   return reply;
@@ -342,13 +345,46 @@ struct ExportOptions {
   std::string out;
   bool table = false;
   std::string by, value = "ndt_bulk.c", preset;
+  std::string snapshots;  // vtk or lammps
+  std::string lammps_dir;
 };
+
+// The job's stored snapshots converted to `format` in dir; returns the files written.
+std::vector<fs::path> export_snapshots(const CommonOptions& common, std::int64_t id, const std::string& format,
+                                       const fs::path& dir) {
+  SnapshotFiles files(dir, format);
+  const auto reply = fetch_export(common, id, true, false);
+  // In the order of their names, which is the order of their times.
+  const std::map<std::string, std::string> sorted(reply.files().begin(), reply.files().end());
+  for (const auto& [name, bytes] : sorted) files.write(stored_snapshot(name, bytes));
+  return files.finish();
+}
+
+std::vector<fs::path> export_lammps(const CommonOptions& common, std::int64_t id, const fs::path& dir) {
+  const auto reply = fetch_export(common, id, false, true);
+  fs::create_directories(dir);
+  std::vector<fs::path> written;
+  for (const auto& [name, content] : reply.files()) {
+    if (name != "pile.data" && name != "in.pile") throw std::runtime_error("pileflowd sent an unexpected file " + name);
+    std::ofstream file(dir / name, std::ios::binary);
+    file << content;
+    if (!file) throw std::runtime_error("cannot write " + (dir / name).string());
+    written.push_back(dir / name);
+  }
+  return written;
+}
 
 void register_export(CLI::App& app, int& exit_code) {
   auto options = std::make_shared<ExportOptions>();
   auto* command = app.add_subcommand("export", "write a succeeded job's CSV and JSON files to a directory");
   command->add_option("id", options->id, "job id")->required();
   command->add_option("--out", options->out, "directory (default: ./job-ID)");
+  command->add_option("--snapshots", options->snapshots,
+                      "also the job's grain snapshots into OUT/snapshots: vtk (.vtp per frame + snapshots.pvd, "
+                      "ParaView) or lammps (dump text per frame, OVITO)")
+      ->check(CLI::IsMember({"vtk", "lammps"}));
+  command->add_option("--lammps", options->lammps_dir,
+                      "also the settled pile as a LAMMPS data file and input script (pile.data, in.pile) into this directory");
   add_common_options(*command, options->common);
   command->callback([options, &exit_code] {
     run_guarded(exit_code, [&] {
@@ -358,6 +394,14 @@ void register_export(CLI::App& app, int& exit_code) {
       nlohmann::json files = nlohmann::json::array();
       for (const auto& [name, content] : reply.files()) files.push_back((out / name).string());
       files.push_back((out / "job.json").string());
+      if (!options->snapshots.empty()) {
+        for (const auto& f : export_snapshots(options->common, options->id, options->snapshots, out / "snapshots")) {
+          files.push_back(f.string());
+        }
+      }
+      if (!options->lammps_dir.empty()) {
+        for (const auto& f : export_lammps(options->common, options->id, options->lammps_dir)) files.push_back(f.string());
+      }
       if (options->common.json) {
         std::cout << nlohmann::json{{"id", options->id}, {"files", files}}.dump() << "\n";
       } else {

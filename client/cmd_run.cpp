@@ -16,6 +16,7 @@
 #include "client/cmd_common.h"
 #include "client/command.h"
 #include "client/progress_bar.h"
+#include "client/snapshot_files.h"
 #include "core/dem/blowup.h"
 #include "core/dem/scene.h"
 #include "core/job/lammps_export.h"
@@ -42,6 +43,7 @@ struct RunArgs {
   std::string calibrated_from;  // a DEM job's --out directory or daemon job id
   std::string endpoint;
   std::string export_lammps_dir;
+  std::string snapshot_format = "vtk";
 };
 
 std::string read_file(const std::string& path) {
@@ -130,6 +132,18 @@ int run_job_command(const RunArgs& args) {
       }
     };
   }
+  if (args.snapshot_format != "vtk" && args.snapshot_format != "lammps") {
+    throw std::invalid_argument("invalid --snapshots = " + args.snapshot_format + ": allowed vtk or lammps");
+  }
+  std::optional<SnapshotFiles> snapshots;
+  if (spec.snapshot_every_s() > 0.0) {
+    if (args.out_dir.empty()) {
+      throw std::invalid_argument("snapshot_every_s = " + job::format_number(spec.snapshot_every_s()) +
+                                  " needs --out DIR (the snapshots go to DIR/snapshots)");
+    }
+    snapshots.emplace(fs::path(args.out_dir) / "snapshots", args.snapshot_format);
+    hooks.snapshot = [&](const interop::GrainSnapshot& snapshot) { snapshots->write(snapshot); };
+  }
   std::string resume;
   job::RunOptions options;
   options.threads = args.threads;
@@ -151,6 +165,7 @@ int run_job_command(const RunArgs& args) {
                                       {"c", calibration->c}, {"mu", calibration->mu}};
   }
   write_outputs(args.out_dir, out.files);
+  if (snapshots) snapshots->finish();
   if (!args.out_dir.empty()) {
     server::write_file_atomically(fs::path(args.out_dir) / "summary.json", out.summary.dump(2) + "\n");
   }
@@ -187,6 +202,10 @@ const RegisterCommand kRun([](CLI::App& app, int& exit_code) {
   cmd->add_option("--endpoint", args->endpoint, "pileflowd endpoint for --calibrated-from ID");
   cmd->add_option("--export-lammps", args->export_lammps_dir,
                   "write the settled pile as a LAMMPS data file and input script (pile.data, in.pile) here");
+  cmd->add_option("--snapshots", args->snapshot_format,
+                  "with --set snapshot_every_s=S: the snapshots' format in --out DIR/snapshots, vtk (.vtp + .pvd, "
+                  "ParaView) or lammps (dump text, OVITO)")
+      ->capture_default_str();
   cmd->callback([args, &exit_code] {
     try {
       exit_code = args->scene.empty() ? run_job_command(*args) : run_scene_command(*args);

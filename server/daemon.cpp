@@ -16,6 +16,7 @@
 #include <zmq_addon.hpp>
 
 #include "server/checkpoint_file.h"
+#include "server/job_files.h"
 #include "server/handlers.h"
 #include "server/job_runner.h"
 #include "server/protocol.h"
@@ -38,6 +39,7 @@ class Loop {
       : config_(config),
         store_(config.database),
         checkpoints_(config.database.string() + ".checkpoints"),
+        job_files_(config.database.string() + ".files"),
         pool_(config.workers),
         router_(context, zmq::socket_type::router) {
     if (config.users) {
@@ -98,7 +100,7 @@ class Loop {
         scheduler_.served(job->owner());
         const std::int64_t id = job->id();
         pool_.start(id, [this, job = std::move(*job)](const JobFlags& flags) {
-          execute_job(store_, checkpoints_, job, config_.threads_per_job, flags);
+          execute_job(store_, checkpoints_, job_files_, job, config_.threads_per_job, flags);
         });
       }
     } catch (const std::exception& e) {
@@ -126,7 +128,7 @@ class Loop {
     } else {
       Caller caller;
       if (config_.users) caller = authenticated_caller(frames[first_body]);
-      HandlerContext context{store_, pool_, config_.users.has_value()};
+      HandlerContext context{store_, pool_, config_.users.has_value(), &job_files_};
       reply = answer(context, frames[first_body].to_string(), caller);
     }
     std::vector<zmq::message_t> out;
@@ -161,6 +163,7 @@ class Loop {
   const DaemonConfig& config_;
   Store store_;
   CheckpointFiles checkpoints_;
+  JobFiles job_files_;
   WorkerPool pool_;
   FairShareScheduler scheduler_;
   zmq::socket_t router_;

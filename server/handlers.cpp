@@ -98,7 +98,29 @@ void export_files(HandlerContext& context, const proto::ExportRequest& request, 
     throw RequestError(proto::CONFLICT, "job " + std::to_string(job.id()) + " is " + job.state() +
                                             "; only succeeded jobs have results to export");
   }
-  for (auto& [name, content] : context.store.files(job.id())) (*reply.mutable_files())[name] = std::move(content);
+  const std::string id = std::to_string(job.id());
+  if (request.snapshots() && request.lammps()) {
+    throw RequestError(proto::BAD_REQUEST, "export asks for snapshots or the LAMMPS pile, not both at once");
+  }
+  if (request.snapshots() || request.lammps()) {
+    if (job.spec().model() != proto::MODEL_DEM) {
+      throw RequestError(proto::CONFLICT, "job " + id + " is a continuum (ndt) job; only DEM jobs have grains to export");
+    }
+    const auto names = context.files == nullptr ? std::vector<std::string>{} : context.files->list(job.id());
+    std::vector<std::string> wanted;
+    for (const auto& name : names) {
+      if (request.snapshots() ? is_snapshot_file(name) : (name == "pile.data" || name == "in.pile")) wanted.push_back(name);
+    }
+    if (wanted.empty()) {
+      throw RequestError(proto::NOT_FOUND,
+                         request.snapshots()
+                             ? "job " + id + " has no snapshots; submit it with --set snapshot_every_s=S to have them"
+                             : "job " + id + " has no settled pile kept beside the store (it ran before pileflowd kept them)");
+    }
+    for (auto& [name, content] : context.files->read(job.id(), wanted)) (*reply.mutable_files())[name] = std::move(content);
+  } else {
+    for (auto& [name, content] : context.store.files(job.id())) (*reply.mutable_files())[name] = std::move(content);
+  }
   *reply.add_jobs() = job;
 }
 

@@ -4,6 +4,7 @@
 #include <string>
 
 #include "pileflow.pb.h"
+#include "server/job_files.h"
 #include "server/store.h"
 #include "server/worker_pool.h"
 
@@ -18,6 +19,7 @@ struct HandlerContext {
   Store& store;
   WorkerPool& pool;
   bool authenticated;  // CURVE with --users: names come from keys, not from requests
+  const JobFiles* files = nullptr;  // snapshots and settled piles beside the store
 };
 
 // Parses the bytes as a Request and answers it. Never throws.

@@ -3,10 +3,12 @@
 #include <chrono>
 #include <iostream>
 
+#include "core/job/lammps_export.h"
 #include "core/job/run.h"
 #include "core/job/spec.h"
 #include "server/initial_profile.h"
 #include "server/protocol.h"
+#include "core/util/gzip.h"
 
 namespace pileflow::server {
 namespace {
@@ -23,7 +25,8 @@ void record_failure(Store& store, std::int64_t id, const std::string& message) {
 
 }  // namespace
 
-void execute_job(Store& store, const CheckpointFiles& checkpoints, const proto::JobInfo& job, int threads,
+void execute_job(Store& store, const CheckpointFiles& checkpoints, const JobFiles& files, const proto::JobInfo& job,
+                 int threads,
                  const JobFlags& flags) {
   const std::int64_t id = job.id();
   using Clock = std::chrono::steady_clock;
@@ -53,6 +56,17 @@ void execute_job(Store& store, const CheckpointFiles& checkpoints, const proto::
     }
   };
 
+  // Written beside the store, never into it; a failure to write one is an error of the
+  // job (its result would lack files it promises).
+  if (job.spec().model() == proto::MODEL_DEM) {
+    hooks.settled = [&](const dem::World& world) {
+      for (const auto& [name, content] : job::lammps_export(job.spec(), world)) files.write(id, name, content);
+    };
+  }
+  hooks.snapshot = [&](const interop::GrainSnapshot& snapshot) {
+    files.write(id, interop::snapshot_stem(snapshot.index) + ".dump.gz", util::gzip(interop::snapshot_dump(snapshot)));
+  };
+
   job::RunOptions options;
   options.threads = threads;
   const auto loaded = checkpoints.read(id, job.spec_hash());
@@ -67,17 +81,24 @@ void execute_job(Store& store, const CheckpointFiles& checkpoints, const proto::
   try {
     const auto initial_profile = initial_profile_for(store, job.spec());
     if (initial_profile) options.initial_profile = &*initial_profile;
-    const job::Output output = job::run(job.spec(), hooks, options);
+    job::Output output = job::run(job.spec(), hooks, options);
+    if (job.spec().model() == proto::MODEL_DEM) {
+      // What the job keeps beside the store, as `pileflow export --snapshots / --lammps` fetch it.
+      output.summary["job_files"] = files.list(id);
+      output.result.set_summary_json(output.summary.dump());
+    }
     store.finish_succeeded(id, output);
     checkpoints.remove(id);
   } catch (const job::Cancelled&) {
     store.finish_cancelled(id);
     checkpoints.remove(id);
+    files.remove(id);
   } catch (const job::Interrupted&) {
     store.requeue(id, "interrupted by the daemon shutting down; resumes from its checkpoint");
   } catch (const std::exception& e) {
     record_failure(store, id, e.what());
     checkpoints.remove(id);
+    files.remove(id);
   }
 }
 

@@ -91,6 +91,7 @@ struct Columns {
   int position[3] = {-1, -1, -1};
   bool scaled = false;
   int velocity[3] = {-1, -1, -1};
+  int omega[3] = {-1, -1, -1};
   std::size_t count = 0;
 };
 
@@ -100,6 +101,7 @@ Columns parse_columns(const std::vector<std::string>& header, const LineReader& 
   const char* plain[3][2] = {{"x", "xu"}, {"y", "yu"}, {"z", "zu"}};
   const char* scaled[3][2] = {{"xs", "xsu"}, {"ys", "ysu"}, {"zs", "zsu"}};
   const char* velocity[3] = {"vx", "vy", "vz"};
+  const char* omega[3] = {"omegax", "omegay", "omegaz"};
   bool any_plain = false, any_scaled = false;
   for (std::size_t k = 2; k < header.size(); ++k) {
     const std::string& name = header[k];
@@ -112,6 +114,7 @@ Columns parse_columns(const std::vector<std::string>& header, const LineReader& 
       if (name == plain[a][0] || name == plain[a][1]) c.position[a] = index, any_plain = true;
       if (name == scaled[a][0] || name == scaled[a][1]) c.position[a] = index, any_scaled = true;
       if (name == velocity[a]) c.velocity[a] = index;
+      if (name == omega[a]) c.omega[a] = index;
     }
   }
   const std::string columns = "columns of ITEM: ATOMS";
@@ -129,6 +132,10 @@ Columns parse_columns(const std::vector<std::string>& header, const LineReader& 
   const int velocities = (c.velocity[0] >= 0) + (c.velocity[1] >= 0) + (c.velocity[2] >= 0);
   if (velocities != 0 && velocities != 3) {
     throw DumpError(in.here() + "has only some of the velocity columns vx vy vz; give all three or none");
+  }
+  const int spins = (c.omega[0] >= 0) + (c.omega[1] >= 0) + (c.omega[2] >= 0);
+  if (spins != 0 && spins != 3) {
+    throw DumpError(in.here() + "has only some of the angular velocity columns omegax omegay omegaz; give all three or none");
   }
   return c;
 }
@@ -192,6 +199,11 @@ std::vector<DumpFrame> read_lammps_dump(const std::string& path) {
         if (w.size() == 2) throw DumpError(in.here() + "ITEM: ATOMS names no columns");
         columns = parse_columns(w, in);
         if (columns->scaled && !have_box) throw DumpError(in.here() + "scaled positions need ITEM: BOX BOUNDS before");
+      } else if (w.size() == 2 && w[0] == "ITEM:" && w[1] == "TIME") {
+        const auto t = words(expect_line(in, "the time"));
+        if (t.size() != 1) throw DumpError(in.here() + "expected one number, the time");
+        frame.time = to_double(t[0], in, "the time");
+        frame.has_time = true;
       } else if (w.size() >= 2 && w[0] == "ITEM:") {
         // Another item (LIGGGHTS and newer LAMMPS add some, e.g. UNITS, TIME): skip its value line.
         expect_line(in, "the value of " + line);
@@ -203,6 +215,7 @@ std::vector<DumpFrame> read_lammps_dump(const std::string& path) {
     const Columns& c = *columns;
     frame.id.reserve(atoms);
     const bool velocity = c.velocity[0] >= 0;
+    const bool spin = c.omega[0] >= 0;
     pending.reset();
     std::uint64_t read = 0;
     for (;;) {
@@ -236,6 +249,11 @@ std::vector<DumpFrame> read_lammps_dump(const std::string& path) {
         frame.vx.push_back(to_double(w[c.velocity[0]], in, "vx"));
         frame.vy.push_back(to_double(w[c.velocity[1]], in, "vy"));
         frame.vz.push_back(to_double(w[c.velocity[2]], in, "vz"));
+      }
+      if (spin) {
+        frame.omegax.push_back(to_double(w[c.omega[0]], in, "omegax"));
+        frame.omegay.push_back(to_double(w[c.omega[1]], in, "omegay"));
+        frame.omegaz.push_back(to_double(w[c.omega[2]], in, "omegaz"));
       }
       ++read;
     }

@@ -26,13 +26,18 @@ struct DumpFrame {
   std::vector<double> x, y, z;            // unscaled positions (scaled xs ys zs are unscaled here)
   std::vector<double> diameter;           // empty when the dump has neither diameter nor radius
   std::vector<double> vx, vy, vz;         // empty when the dump has no velocities
+  std::vector<double> omegax, omegay, omegaz;  // empty when the dump has no angular velocities
+  bool has_time = false;                  // the frame had an ITEM: TIME
+  double time = 0.0;                      // its value, in the dump's time unit
   std::size_t size() const { return id.size(); }
   bool has_velocity() const { return !vx.empty(); }
+  bool has_spin() const { return !omegax.empty(); }
 };
 
 // Reads every frame (zlib reads plain and gzip files alike). Requires an `id` column and
 // positions as x y z, xu yu zu or scaled xs ys zs (also xsu ysu zsu); `diameter` or
-// `radius`, `type` and `vx vy vz` are optional, other columns are ignored. Throws
+// `radius`, `type`, `vx vy vz` and `omegax omegay omegaz` are optional, other columns are
+// ignored; an ITEM: TIME is kept. Throws
 // DumpError for a file that is not a dump, a frame whose atom lines disagree with its
 // NUMBER OF ATOMS, missing columns, a non-number, or time steps that do not increase.
 std::vector<DumpFrame> read_lammps_dump(const std::string& path);

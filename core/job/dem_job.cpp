@@ -29,7 +29,7 @@ constexpr std::uint32_t kCheckpointMagic = 0x324a4650;
 
 enum class Phase : std::uint8_t { settling, vibrating };
 
-enum class ActionKind : std::uint8_t { ramp_done, sample, window_start, window_end };
+enum class ActionKind : std::uint8_t { ramp_done, sample, window_start, window_end, snapshot };
 
 struct Action {
   double t_s;  // laboratory time after the ramp
@@ -103,6 +103,8 @@ std::vector<Action> schedule(const proto::JobSpec& spec) {
     actions.push_back({t_n, ActionKind::window_start, n});
     actions.push_back({t_n + window, ActionKind::window_end, n});
   }
+  const auto snapshots = snapshot_times_s(spec);
+  for (std::size_t k = 0; k < snapshots.size(); ++k) actions.push_back({snapshots[k], ActionKind::snapshot, k});
   std::stable_sort(actions.begin(), actions.end(), [](const Action& a, const Action& b) {
     return a.t_s != b.t_s ? a.t_s < b.t_s : static_cast<int>(a.kind) < static_cast<int>(b.kind);
   });
@@ -382,6 +384,9 @@ class Runner {
         r.velocity_windows.push_back(std::move(w));
         return;
       }
+      case ActionKind::snapshot:
+        if (hooks_.snapshot) hooks_.snapshot(snapshot_of(world, static_cast<std::uint32_t>(action.index)));
+        return;
       case ActionKind::window_end: {
         VelocityWindow& w = r.velocity_windows.at(action.index);
         const std::unordered_set<std::uint64_t> ids(w.a.id.begin(), w.a.id.end());
@@ -391,6 +396,31 @@ class Runner {
         return;
       }
     }
+  }
+
+  interop::GrainSnapshot snapshot_of(const World& world, std::uint32_t index) const {
+    interop::GrainSnapshot s;
+    s.index = index;
+    s.step = world.steps();
+    s.t_s = lab_time(world, scale_);
+    const dem::Grains& g = world.grains();
+    const double v = scale_.velocity_to_lab(1.0);
+    const double w = 1.0 / scale_.time_to_lab(1.0);  // rad per core time unit -> rad/s
+    for (std::size_t i = 0; i < g.size(); ++i) {
+      s.id.push_back(g.id[i]);
+      s.floor.push_back(g.kind[i] == dem::GrainKind::floor ? 1 : 0);
+      s.x.push_back(scale_.length_to_lab(g.position[i].x));
+      s.y.push_back(scale_.length_to_lab(g.position[i].y));
+      s.z.push_back(scale_.length_to_lab(g.position[i].z));
+      s.vx.push_back(g.velocity[i].x * v);
+      s.vy.push_back(g.velocity[i].y * v);
+      s.vz.push_back(g.velocity[i].z * v);
+      s.wx.push_back(g.spin[i].x * w);
+      s.wy.push_back(g.spin[i].y * w);
+      s.wz.push_back(g.spin[i].z * w);
+      s.diameter.push_back(scale_.length_to_lab(g.diameter[i]));
+    }
+    return s;
   }
 
   double gamma() const {
@@ -452,6 +482,15 @@ class Runner {
 
 double v_vib_mm_s(const proto::JobSpec& spec) {
   return spec.amplitude_mm() * 2.0 * std::numbers::pi * spec.frequency_hz();
+}
+
+std::vector<double> snapshot_times_s(const proto::JobSpec& spec) {
+  std::vector<double> times;
+  const double every = spec.snapshot_every_s();
+  if (spec.model() != proto::MODEL_DEM || !(every > 0.0)) return times;
+  const auto frames = static_cast<std::size_t>(std::floor(spec.duration_s() / every + 1e-9));
+  for (std::size_t k = 0; k <= frames; ++k) times.push_back(static_cast<double>(k) * every);
+  return times;
 }
 
 double velocity_window_s(const proto::JobSpec& spec) {

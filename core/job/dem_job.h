@@ -41,6 +41,9 @@ struct DemRecord {
 double v_vib_mm_s(const proto::JobSpec& spec);
 // The displacement window of the velocity profiles: velocity_periods whole periods.
 double velocity_window_s(const proto::JobSpec& spec);
+// The nominal snapshot times after the ramp, k * snapshot_every_s up to duration_s
+// (empty without snapshots); a snapshot is taken at the time step nearest each.
+std::vector<double> snapshot_times_s(const proto::JobSpec& spec);
 
 DemRecord run_dem(const proto::JobSpec& spec, const Hooks& hooks, const RunOptions& options);
 

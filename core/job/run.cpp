@@ -76,6 +76,17 @@ Output run_dem_job(const proto::JobSpec& spec, const Hooks& hooks, const RunOpti
   r.set_state_hash(record.state_hash);
   RunSummary summary{record.settled, record.settle_time_s, record.removed_volume_mm3, mass_balance(record)};
   fill_outputs(spec, record.series, record.settled_profile_mm, analysis, summary, out);
+  const auto times = snapshot_times_s(spec);
+  if (!times.empty()) {
+    // The snapshot frames by name (without the format's extension) and nominal time; the
+    // files themselves are the caller's (the daemon keeps them beside its store).
+    nlohmann::json frames = nlohmann::json::array();
+    for (std::size_t k = 0; k < times.size(); ++k) {
+      frames.push_back({{"name", interop::snapshot_stem(static_cast<std::uint32_t>(k))}, {"t_s", times[k]}});
+    }
+    out.summary["snapshots"] = {{"every_s", spec.snapshot_every_s()}, {"frames", frames}};
+    r.set_summary_json(out.summary.dump());
+  }
   return out;
 }
 

@@ -11,6 +11,7 @@
 #include <nlohmann/json.hpp>
 
 #include "core/dem/world.h"
+#include "core/interop/snapshot.h"
 #include "core/ndt/problem.h"
 #include "pileflow.pb.h"
 
@@ -51,6 +52,10 @@ struct Hooks {
   // Called once with the settled pile (DEM), the floor's ramp set to start at that instant:
   // what `pileflow run --export-lammps` hands to LAMMPS (core/job/lammps_export.h).
   std::function<void(const dem::World&)> settled;
+  // Called with every grain snapshot (spec snapshot_every_s > 0, DEM), at t = k * every
+  // from the ramp's end to duration_s. After a resume from a checkpoint the snapshot due
+  // next is handed out again, equal to the bit; the caller writes it (over the old one).
+  std::function<void(const interop::GrainSnapshot&)> snapshot;
   // Wall time between checkpoints; zero takes the spec's checkpoint_every_s.
   std::chrono::duration<double> checkpoint_every{0.0};
 };

@@ -241,6 +241,17 @@ void validate(const proto::JobSpec& s) {
   require_range("velocity_periods", s.velocity_periods(), 1.0, 1e6);
   require_range("slope_half_window_mm", s.slope_half_window_mm(), 0.0, s.disk_radius_mm(), true);
   require_range("checkpoint_every_s", s.checkpoint_every_s(), 0.0, 1e7, true);
+  if (s.snapshot_every_s() != 0.0) {
+    if (s.model() == proto::MODEL_NDT) {
+      throw SpecError("snapshot_every_s", format_number(s.snapshot_every_s()),
+                      "0 for model ndt (snapshots are of grains, a DEM job's)");
+    }
+    const double every = s.snapshot_every_s();
+    const std::string allowed = "0 (none) or a time in [0.0001, 10000] s giving at most 100000 frames over duration_s";
+    if (!std::isfinite(every) || every < 1e-4 || every > 1e4 || s.duration_s() / every > 1e5) {
+      throw SpecError("snapshot_every_s", format_number(every), allowed);
+    }
+  }
   if (s.model() == proto::MODEL_NDT) {
     require_range("ndt_c", s.ndt_c(), 0.0, 1e3, true);
     require_range("ndt_mu", s.ndt_mu(), 0.0, 10.0, true);

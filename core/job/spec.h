@@ -38,6 +38,8 @@ void validate(const proto::JobSpec& spec);
 
 // Canonical hash of everything that determines the result (execution-only fields such as
 // checkpoint_every_s and the informational preset name are excluded). 16 hex digits.
+// snapshot_every_s is included although it does not change the result: it changes the
+// job's files, and an identical job without snapshots must not stand in for one with them.
 std::string spec_hash(const proto::JobSpec& spec);
 
 // Analysis radii in mm: the spec's, or 1/4, 1/2, 3/4 of the disk radius (SPEC §7).
