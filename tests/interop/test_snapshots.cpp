@@ -108,7 +108,9 @@ TEST(Snapshots, RunWritesVtkThatVtkReadsBackValueForValue) {
     // The step nearest k * 0.05 s: within half a time step, far below 1e-4 s (dt is
     // t_col / 20, about 1e-5 s for small-2d).
     EXPECT_NEAR(frames[k].t_s, 0.05 * static_cast<double>(k), 1e-4);
-    if (k > 0) EXPECT_GT(frames[k].step, frames[k - 1].step);
+    if (k > 0) {
+      EXPECT_GT(frames[k].step, frames[k - 1].step);
+    }
     for (std::size_t i = 0; i < frames[k].size(); ++i) {
       EXPECT_EQ(frames[k].y[i], 0.0) << "a 2D job lies in the x-z plane";
       floor_grains += frames[k].floor[i];
