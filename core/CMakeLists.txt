@@ -21,4 +21,5 @@ configure_file(${CMAKE_CURRENT_SOURCE_DIR}/util/build_info.cpp.in ${CMAKE_CURREN
 add_library(pileflow_core STATIC ${PILEFLOW_CORE_SOURCES} ${CMAKE_CURRENT_BINARY_DIR}/generated/build_info.cpp)
 target_include_directories(pileflow_core PUBLIC ${CMAKE_SOURCE_DIR})
 target_link_libraries(pileflow_core
-  PUBLIC pileflow_proto Eigen3::Eigen nlohmann_json::nlohmann_json OpenMP::OpenMP_CXX Threads::Threads)
+  PUBLIC pileflow_proto Eigen3::Eigen nlohmann_json::nlohmann_json OpenMP::OpenMP_CXX Threads::Threads
+  PRIVATE ZLIB::ZLIB)

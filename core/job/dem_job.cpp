@@ -38,7 +38,7 @@ constexpr std::uint32_t kCheckpointMagicFormat1 = 0x314a4650;
 
 enum class Phase : std::uint8_t { settling, vibrating };
 
-enum class ActionKind : std::uint8_t { ramp_done, sample, window_start, window_end };
+enum class ActionKind : std::uint8_t { ramp_done, sample, window_start, window_end, snapshot };
 
 struct Action {
   double t_s;  // laboratory time after the ramp
@@ -67,17 +67,8 @@ analysis::Geometry geometry_of(const proto::JobSpec& spec) {
   return spec.dimension() == 2 ? analysis::Geometry::planar : analysis::Geometry::axisymmetric;
 }
 
-std::size_t profile_bins(const proto::JobSpec& spec) {
-  return static_cast<std::size_t>(std::ceil(spec.disk_radius_mm() / spec.grain_diameter_mm()));
-}
-
 analysis::ProfileGrid profile_grid(const proto::JobSpec& spec) {
-  analysis::ProfileGrid grid;
-  grid.geometry = geometry_of(spec);
-  grid.pitch_mm = spec.grain_diameter_mm();
-  grid.r0_mm = 0.5 * grid.pitch_mm;  // bin centres (i + 0.5) d, SPEC §7.1
-  grid.size = profile_bins(spec);
-  return grid;
+  return analysis::pile_profile_grid(geometry_of(spec), spec.disk_radius_mm(), spec.grain_diameter_mm());
 }
 
 double lab_time(const World& world, const units::LabScale& scale) {
@@ -103,9 +94,7 @@ analysis::GrainFrame frame_of(const World& world, const units::LabScale& scale, 
 
 std::vector<double> profile_now(const World& world, const proto::JobSpec& spec, const units::LabScale& scale) {
   const auto frame = frame_of(world, scale, [](std::size_t) { return true; });
-  return analysis::surface_profile(frame, geometry_of(spec), spec.grain_diameter_mm(), profile_bins(spec),
-                                   spec.grain_diameter_mm())
-      .h_mm;
+  return analysis::pile_profile(frame, profile_grid(spec), spec.grain_diameter_mm());
 }
 
 // The vibration schedule after the ramp, in time order (SPEC §6.3, §7).
@@ -123,6 +112,8 @@ std::vector<Action> schedule(const proto::JobSpec& spec) {
     actions.push_back({t_n, ActionKind::window_start, n});
     actions.push_back({t_n + window, ActionKind::window_end, n});
   }
+  const auto snapshots = snapshot_times_s(spec);
+  for (std::size_t k = 0; k < snapshots.size(); ++k) actions.push_back({snapshots[k], ActionKind::snapshot, k});
   std::stable_sort(actions.begin(), actions.end(), [](const Action& a, const Action& b) {
     return a.t_s != b.t_s ? a.t_s < b.t_s : static_cast<int>(a.kind) < static_cast<int>(b.kind);
   });
@@ -456,8 +447,7 @@ class Runner {
     r.settle_time_s = scale_.time_to_lab(world.time() - state_.settle_start);
     r.settled_profile_mm = profile_now(world, spec_, scale_);
     const double radius = spec_.disk_radius_mm();
-    // Repose slope on the settled flanks: one line over r in [0.2 R, 0.8 R].
-    r.repose_slope = analysis::slope_at(r.series.grid, r.settled_profile_mm, 0.5 * radius, 0.3 * radius).slope;
+    r.repose_slope = analysis::repose_slope_of(r.series.grid, r.settled_profile_mm, radius);
     if (!settled) {
       note("warning", "pile did not settle within settle_max_s = " + std::to_string(spec_.settle_max_s()) +
                           " s (kinetic energy per grain " + std::to_string(world.kinetic_energy_per_free_grain()) +
@@ -470,6 +460,7 @@ class Runner {
     floor.ramp_start = world.time();
     floor.ramp_duration = scale_.time_to_core(spec_.ramp_s());
     floor.phase_origin = floor.ramp_start + floor.ramp_duration;
+    if (hooks_.settled) hooks_.settled(world);
     state_.phase = Phase::vibrating;
     maybe_checkpoint(true);
   }
@@ -515,6 +506,9 @@ class Runner {
         r.velocity_windows.push_back(std::move(w));
         return;
       }
+      case ActionKind::snapshot:
+        if (hooks_.snapshot) hooks_.snapshot(snapshot_of(world, static_cast<std::uint32_t>(action.index)));
+        return;
       case ActionKind::window_end: {
         VelocityWindow& w = r.velocity_windows.at(action.index);
         const std::unordered_set<std::uint64_t> ids(w.a.id.begin(), w.a.id.end());
@@ -524,6 +518,31 @@ class Runner {
         return;
       }
     }
+  }
+
+  interop::GrainSnapshot snapshot_of(const World& world, std::uint32_t index) const {
+    interop::GrainSnapshot s;
+    s.index = index;
+    s.step = world.steps();
+    s.t_s = lab_time(world, scale_);
+    const dem::Grains& g = world.grains();
+    const double v = scale_.velocity_to_lab(1.0);
+    const double w = 1.0 / scale_.time_to_lab(1.0);  // rad per core time unit -> rad/s
+    for (std::size_t i = 0; i < g.size(); ++i) {
+      s.id.push_back(g.id[i]);
+      s.floor.push_back(g.kind[i] == dem::GrainKind::floor ? 1 : 0);
+      s.x.push_back(scale_.length_to_lab(g.position[i].x));
+      s.y.push_back(scale_.length_to_lab(g.position[i].y));
+      s.z.push_back(scale_.length_to_lab(g.position[i].z));
+      s.vx.push_back(g.velocity[i].x * v);
+      s.vy.push_back(g.velocity[i].y * v);
+      s.vz.push_back(g.velocity[i].z * v);
+      s.wx.push_back(g.spin[i].x * w);
+      s.wy.push_back(g.spin[i].y * w);
+      s.wz.push_back(g.spin[i].z * w);
+      s.diameter.push_back(scale_.length_to_lab(g.diameter[i]));
+    }
+    return s;
   }
 
   double gamma() const {
@@ -591,6 +610,15 @@ void check_checkpoint(const std::string& bytes, const proto::JobSpec& spec, bool
 
 double v_vib_mm_s(const proto::JobSpec& spec) {
   return spec.amplitude_mm() * 2.0 * std::numbers::pi * spec.frequency_hz();
+}
+
+std::vector<double> snapshot_times_s(const proto::JobSpec& spec) {
+  std::vector<double> times;
+  const double every = spec.snapshot_every_s();
+  if (spec.model() != proto::MODEL_DEM || !(every > 0.0)) return times;
+  const auto frames = static_cast<std::size_t>(std::floor(spec.duration_s() / every + 1e-9));
+  for (std::size_t k = 0; k <= frames; ++k) times.push_back(static_cast<double>(k) * every);
+  return times;
 }
 
 double velocity_window_s(const proto::JobSpec& spec) {
