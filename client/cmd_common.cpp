@@ -252,13 +252,17 @@ proto::JobInfo show_job(Connection& connection, std::int64_t id) {
   return reply.jobs(0);
 }
 
-void print_run_summary(const nlohmann::json& s) {
+void print_run_header(const nlohmann::json& s) {
   std::printf("model %s, %dD: %s grains, %s removed, repose slope %s\n", s.value("model", "").c_str(),
               s.value("dimension", 0), s["grains_initial"].dump().c_str(), s["grains_removed"].dump().c_str(),
               s["repose_slope"].dump().c_str());
   std::printf("%s steps, %.3f s simulated in %.2f s wall (%.3g grain-steps/s), state %s\n",
               s["steps"].dump().c_str(), s.value("simulated_s", 0.0), s.value("wall_s", 0.0),
               s.value("grain_steps_per_s", 0.0), s.value("state_hash", "").c_str());
+}
+
+void print_run_summary(const nlohmann::json& s) {
+  print_run_header(s);
   std::printf("%-10s %14s %14s\n", "parameter", "value", "std error");
   for (const char* name : {"c", "mu", "c0", "a"}) {
     const auto& f = s["fits"];

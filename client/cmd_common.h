@@ -76,6 +76,9 @@ proto::JobSpec spec_from_options(const std::string& preset, const std::string& s
                                  const std::vector<std::string>& assignments);
 
 // The text form of a run's JSON summary (pileflow run, pileflow analyze of a dump).
+// The first two lines of a run's text output (grains, steps, rate, state hash), and those
+// followed by the fitted values of the summary's "fits".
+void print_run_header(const nlohmann::json& summary);
 void print_run_summary(const nlohmann::json& summary);
 
 proto::JobInfo show_job(Connection& connection, std::int64_t id);

@@ -73,12 +73,7 @@ proto::JobSpec build_spec(const RunArgs& args) {
 }
 
 void print_human(const nlohmann::json& s, const proto::Result& result) {
-  std::printf("model %s, %dD: %s grains, %s removed, repose slope %s\n", s.value("model", "").c_str(),
-              s.value("dimension", 0), s["grains_initial"].dump().c_str(), s["grains_removed"].dump().c_str(),
-              s["repose_slope"].dump().c_str());
-  std::printf("%s steps, %.3f s simulated in %.2f s wall (%.3g grain-steps/s), state %s\n",
-              s["steps"].dump().c_str(), s.value("simulated_s", 0.0), s.value("wall_s", 0.0),
-              s.value("grain_steps_per_s", 0.0), s.value("state_hash", "").c_str());
+  print_run_header(s);
   // Each fit's values with their standard errors, points and R², or why it gave none.
   std::printf("%-18s %-10s %12s %12s %7s %8s\n", "fit", "parameter", "value", "std error", "points", "R²");
   for (const auto& fit : result.fits()) {

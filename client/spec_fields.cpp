@@ -57,29 +57,7 @@ const std::vector<SpecFieldInfo>& spec_field_infos() {
 std::string spec_value_text(const proto::JobSpec& spec, const std::string& name) {
   const FieldDescriptor* field = spec.GetDescriptor()->FindFieldByName(name);
   if (field == nullptr) throw job::SpecError("key", name, "a JobSpec field (pileflow presets NAME lists them)");
-  const auto* reflection = spec.GetReflection();
-  if (field->is_repeated()) {
-    std::string text;
-    for (int i = 0; i < reflection->FieldSize(spec, field); ++i) {
-      text += std::string(i ? "," : "") + job::format_number(reflection->GetRepeatedDouble(spec, field, i));
-    }
-    return text;
-  }
-  switch (field->cpp_type()) {
-    case FieldDescriptor::CPPTYPE_DOUBLE:
-      return job::format_number(reflection->GetDouble(spec, field));
-    case FieldDescriptor::CPPTYPE_UINT32:
-      return std::to_string(reflection->GetUInt32(spec, field));
-    case FieldDescriptor::CPPTYPE_UINT64:
-      return std::to_string(reflection->GetUInt64(spec, field));
-    case FieldDescriptor::CPPTYPE_STRING:
-      return reflection->GetString(spec, field);
-    case FieldDescriptor::CPPTYPE_ENUM: {
-      return job::enum_short_name(*reflection->GetEnum(spec, field));
-    }
-    default:
-      return "?";
-  }
+  return job::field_text(spec, *field).value_or("?");
 }
 
 std::vector<std::pair<std::string, std::string>> spec_differences(const proto::JobSpec& spec) {

@@ -77,36 +77,7 @@ std::string spec_field_text(const proto::JobSpec& spec, const std::string& name)
     for (int i = 0; i < descriptor->field_count(); ++i) allowed += ", " + descriptor->field(i)->name();
     throw RequestError(proto::BAD_REQUEST, "table --by " + name + ": not a spec field; allowed: " + allowed);
   }
-  const auto* reflection = spec.GetReflection();
-  if (field->is_repeated()) {
-    std::string text;
-    for (int i = 0; i < reflection->FieldSize(spec, field); ++i) {
-      text += std::string(i ? "," : "") + job::format_number(reflection->GetRepeatedDouble(spec, field, i));
-    }
-    return text;
-  }
-  switch (field->cpp_type()) {
-    case FieldDescriptor::CPPTYPE_DOUBLE:
-      return job::format_number(reflection->GetDouble(spec, field));
-    case FieldDescriptor::CPPTYPE_FLOAT:
-      return job::format_number(reflection->GetFloat(spec, field));
-    case FieldDescriptor::CPPTYPE_UINT32:
-      return std::to_string(reflection->GetUInt32(spec, field));
-    case FieldDescriptor::CPPTYPE_UINT64:
-      return std::to_string(reflection->GetUInt64(spec, field));
-    case FieldDescriptor::CPPTYPE_INT32:
-      return std::to_string(reflection->GetInt32(spec, field));
-    case FieldDescriptor::CPPTYPE_INT64:
-      return std::to_string(reflection->GetInt64(spec, field));
-    case FieldDescriptor::CPPTYPE_BOOL:
-      return reflection->GetBool(spec, field) ? "true" : "false";
-    case FieldDescriptor::CPPTYPE_STRING:
-      return reflection->GetString(spec, field);
-    case FieldDescriptor::CPPTYPE_ENUM:
-      return reflection->GetEnum(spec, field)->name();
-    case FieldDescriptor::CPPTYPE_MESSAGE:
-      break;
-  }
+  if (auto text = job::field_text(spec, *field)) return *text;
   throw RequestError(proto::BAD_REQUEST, "table --by " + name + ": a field of a kind that cannot group rows");
 }
 

@@ -123,6 +123,31 @@ std::string enum_short_name(const google::protobuf::EnumValueDescriptor& value) 
   return name;
 }
 
+std::optional<std::string> field_text(const proto::JobSpec& spec, const FieldDescriptor& field) {
+  const auto* reflection = spec.GetReflection();
+  if (field.is_repeated()) {
+    if (field.cpp_type() != FieldDescriptor::CPPTYPE_DOUBLE) return std::nullopt;
+    std::string text;
+    for (int i = 0; i < reflection->FieldSize(spec, &field); ++i) {
+      text += std::string(i ? "," : "") + format_number(reflection->GetRepeatedDouble(spec, &field, i));
+    }
+    return text;
+  }
+  switch (field.cpp_type()) {
+    case FieldDescriptor::CPPTYPE_DOUBLE: return format_number(reflection->GetDouble(spec, &field));
+    case FieldDescriptor::CPPTYPE_FLOAT: return format_number(reflection->GetFloat(spec, &field));
+    case FieldDescriptor::CPPTYPE_UINT32: return std::to_string(reflection->GetUInt32(spec, &field));
+    case FieldDescriptor::CPPTYPE_UINT64: return std::to_string(reflection->GetUInt64(spec, &field));
+    case FieldDescriptor::CPPTYPE_INT32: return std::to_string(reflection->GetInt32(spec, &field));
+    case FieldDescriptor::CPPTYPE_INT64: return std::to_string(reflection->GetInt64(spec, &field));
+    case FieldDescriptor::CPPTYPE_BOOL: return std::string(reflection->GetBool(spec, &field) ? "true" : "false");
+    case FieldDescriptor::CPPTYPE_STRING: return reflection->GetString(spec, &field);
+    case FieldDescriptor::CPPTYPE_ENUM: return enum_short_name(*reflection->GetEnum(spec, &field));
+    case FieldDescriptor::CPPTYPE_MESSAGE: break;
+  }
+  return std::nullopt;
+}
+
 std::string format_number(double value) {
   char buf[64];
   std::snprintf(buf, sizeof buf, "%.9g", value);

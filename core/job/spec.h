@@ -1,6 +1,7 @@
 #pragma once
 // The JobSpec in one place: presets (complete specs), the one validation function, the
 // `--set key=value` parser and the canonical hash that recognises identical jobs.
+#include <optional>
 #include <stdexcept>
 #include <string>
 #include <vector>
@@ -36,6 +37,10 @@ void set_field(proto::JobSpec& spec, const std::string& key, const std::string& 
 // An enum value as `--set` takes it: MODEL_NDT is "ndt", CONTACT_LAW_HERTZ_MINDLIN is
 // "hertz_mindlin" (the enum's name in upper snake case is the prefix).
 std::string enum_short_name(const google::protobuf::EnumValueDescriptor& value);
+
+// A scalar or repeated field's value as people read it (numbers as format_number, lists
+// comma-separated, enums by enum_short_name); nullopt for a message field.
+std::optional<std::string> field_text(const proto::JobSpec& spec, const google::protobuf::FieldDescriptor& field);
 
 // Parses "key=value" and calls set_field.
 void apply_assignment(proto::JobSpec& spec, const std::string& assignment);
