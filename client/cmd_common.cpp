@@ -185,6 +185,10 @@ nlohmann::json job_json(const proto::JobInfo& job, bool with_spec) {
     out["state_hash"] = "";
     out["fits"] = nlohmann::json::object();
   }
+  // Where a remote worker runs or ran it (docs/service.md, "Remote workers and Slurm").
+  if (!job.slurm_job_id().empty()) out["slurm_job_id"] = job.slurm_job_id();
+  if (!job.node().empty()) out["node"] = job.node();
+  if (!job.worker().empty()) out["worker"] = job.worker();
   if (with_spec) out["spec"] = nlohmann::json::parse(spec_json(job.spec()));
   return out;
 }

@@ -120,6 +120,11 @@ void print_job(const proto::JobInfo& job) {
   std::cout << "  differs from the preset: " << differences_text(job.spec()) << "\n";
   std::cout << "  progress " << fixed(100.0 * job.progress(), 1) << "%" << (job.stage().empty() ? "" : " (" + job.stage() + ")")
             << ", attempts " << job.attempts() << "\n";
+  if (!job.worker().empty() || !job.slurm_job_id().empty()) {
+    std::cout << "  worker " << (job.worker().empty() ? "(not started yet)" : job.worker())
+              << (job.node().empty() ? "" : " on node " + job.node())
+              << (job.slurm_job_id().empty() ? "" : ", Slurm job " + job.slurm_job_id()) << "\n";
+  }
   if (!job.error().empty()) std::cout << "  error: " << job.error() << "\n";
   if (!job.has_result()) return;
   const auto& r = job.result();

@@ -21,6 +21,7 @@
 #include "server/protocol.h"
 #include "server/scheduler.h"
 #include "server/store.h"
+#include "server/worker_endpoint.h"
 #include "server/worker_pool.h"
 #include "server/zap.h"
 
@@ -39,6 +40,7 @@ class Loop {
         store_(config.database),
         checkpoints_(config.database.string() + ".checkpoints"),
         pool_(config.workers),
+        remote_(store_, checkpoints_, config.threads_per_job, std::chrono::duration<double>(config.worker_timeout_s)),
         router_(context, zmq::socket_type::router) {
     if (config.users) {
       zap_.emplace(context, zmq::socket_type::rep);
@@ -50,16 +52,20 @@ class Loop {
     router_.set(zmq::sockopt::linger, 0);
     router_.set(zmq::sockopt::maxmsgsize, kMaxRequestBytes);
     router_.bind(config.endpoint);
+    set_up_remote_workers();
     // Bound and holding the store lock: whatever is still marked running was running
     // when a previous daemon died.
+    std::vector<std::string> stale_slurm_jobs;
     for (auto id : store_.recover_after_crash()) {
       std::cerr << "pileflowd: job " << id << " was running when the daemon stopped; it resumes\n";
+      if (slurm_) stale_slurm_jobs.push_back(slurm_job_of(id));
     }
+    if (slurm_) slurm_->cancel_stale(stale_slurm_jobs);
     store_.fit_rows("");  // reads the succeeded jobs' fits once, so the first table is as fast as the rest
     store_.append_event(0, "daemon", "pileflowd listening on " + router_.get(zmq::sockopt::last_endpoint));
     std::cerr << "pileflowd: listening on " << router_.get(zmq::sockopt::last_endpoint) << ", store "
-              << config.database.string() << " (schema " << store_.schema_version() << "), " << config.workers
-              << " worker(s), " << (config.users ? "CURVE for " + std::to_string(config.users->size()) + " user(s)"
+              << config.database.string() << " (schema " << store_.schema_version() << "), "
+              << (slurm_ ? "Slurm executor" : std::to_string(config.workers) + " worker(s)") << ", " << (config.users ? "CURVE for " + std::to_string(config.users->size()) + " user(s)"
                                                  : std::string("no authentication (loopback only)"))
               << "\n";
   }
@@ -70,6 +76,8 @@ class Loop {
       auto now = Clock::now();
       if (now >= next_tick) {
         dispatch_jobs();
+        remote_.check_heartbeats();
+        if (slurm_) slurm_->follow();
         next_tick = now + protocol::kSchedulerTick;
       }
       std::vector<zmq::pollitem_t> items = {{router_.handle(), 0, ZMQ_POLLIN, 0}};
@@ -88,14 +96,29 @@ class Loop {
   }
 
  private:
+  // The scheduler's next queued job, started (queued -> running); for the local pool,
+  // Slurm and pull workers alike.
+  std::optional<proto::JobInfo> take_next() {
+    const auto next = scheduler_.pick(store_.queued_by_owner());
+    if (!next) return std::nullopt;
+    auto job = store_.start(*next);
+    if (job) scheduler_.served(job->owner());
+    return job;
+  }
+
   void dispatch_jobs() {
     try {
+      if (slurm_) {
+        while (slurm_->can_submit()) {
+          auto job = take_next();
+          if (!job) return;
+          slurm_->submit(*job, store_);
+        }
+        return;
+      }
       while (pool_.idle() > 0) {
-        const auto next = scheduler_.pick(store_.queued_by_owner());
-        if (!next) return;
-        auto job = store_.start(*next);
+        auto job = take_next();
         if (!job) return;
-        scheduler_.served(job->owner());
         const std::int64_t id = job->id();
         pool_.start(id, [this, job = std::move(*job)](const JobFlags& flags) {
           execute_job(store_, checkpoints_, job, config_.threads_per_job, flags);
@@ -104,6 +127,26 @@ class Loop {
     } catch (const std::exception& e) {
       std::cerr << "pileflowd: cannot dispatch queued jobs: " << e.what() << "\n";
     }
+  }
+
+  // Pull workers take from the same queue; with --executor slurm every dispatched job
+  // becomes a Slurm batch job whose worker connects back to this endpoint.
+  void set_up_remote_workers() {
+    remote_.set_take_next([this] { return take_next(); });
+    if (config_.executor != "slurm") return;
+    SlurmConfig slurm = config_.slurm;
+    slurm.threads = config_.threads_per_job;
+    if (slurm.worker_endpoint.empty()) slurm.worker_endpoint = router_.get(zmq::sockopt::last_endpoint);
+    if (slurm.output_directory.empty()) slurm.output_directory = config_.database.string() + ".slurm";
+    slurm_.emplace(std::move(slurm), remote_);
+    remote_.set_release([this](const Lease& lease) { slurm_->cancel(lease); });
+  }
+
+  std::string slurm_job_of(std::int64_t id) {
+    proto::JobInfo job;
+    job.set_id(id);
+    remote_.describe(job);
+    return job.slurm_job_id();
   }
 
   void answer_request() {
@@ -126,7 +169,7 @@ class Loop {
     } else {
       Caller caller;
       if (config_.users) caller = authenticated_caller(frames[first_body]);
-      HandlerContext context{store_, pool_, config_.users.has_value()};
+      HandlerContext context{store_, pool_, config_.users.has_value(), &remote_};
       reply = answer(context, frames[first_body].to_string(), caller);
     }
     std::vector<zmq::message_t> out;
@@ -146,15 +189,16 @@ class Loop {
     try {
       const std::string name = message.gets("User-Id");
       const User* user = config_.users->find_by_name(name);
-      return {name, user != nullptr && user->admin};
+      return {name, user != nullptr && user->admin, user != nullptr && user->worker};
     } catch (const zmq::error_t&) {
-      return {"", false};
+      return {"", false, false};
     }
   }
 
   void shut_down() {
     std::cerr << "pileflowd: stopping; running jobs checkpoint and return to the queue\n";
     for (auto id : pool_.shut_down()) store_.requeue(id, "the daemon stopped before it began");
+    remote_.shut_down();
     store_.append_event(0, "daemon", "pileflowd stopped cleanly");
   }
 
@@ -163,6 +207,8 @@ class Loop {
   CheckpointFiles checkpoints_;
   WorkerPool pool_;
   FairShareScheduler scheduler_;
+  RemoteJobs remote_;
+  std::optional<SlurmExecutor> slurm_;
   zmq::socket_t router_;
   std::optional<zmq::socket_t> zap_;
 };
@@ -210,8 +256,15 @@ void serve(const DaemonConfig& config, const std::atomic<bool>& stop) {
   if (config.users && !config.server_keys) {
     throw std::invalid_argument("--users needs --server-key PREFIX (make one with `pileflow keygen --out PREFIX`)");
   }
-  if (config.workers < 1) throw std::invalid_argument("--workers must be at least 1");
+  // 0: no local executor, only remote workers (pileflow worker --pull).
+  if (config.workers < 0) throw std::invalid_argument("--workers must be 0 (remote workers only) or more");
   if (config.threads_per_job < 1) throw std::invalid_argument("--threads-per-job must be at least 1");
+  if (config.executor != "local" && config.executor != "slurm") {
+    throw std::invalid_argument("--executor " + config.executor + " is not known; allowed: local, slurm");
+  }
+  if (!(config.worker_timeout_s > 0)) {
+    throw std::invalid_argument("--worker-timeout must be positive, not " + std::to_string(config.worker_timeout_s));
+  }
   if (config.database.has_parent_path()) std::filesystem::create_directories(config.database.parent_path());
   const StoreLock lock(config.database);
   zmq::context_t context;

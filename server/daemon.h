@@ -8,6 +8,7 @@
 #include <optional>
 #include <string>
 
+#include "server/executor_slurm.h"
 #include "server/keys.h"
 
 namespace pileflow::server {
@@ -19,6 +20,10 @@ struct DaemonConfig {
   int threads_per_job = 1;
   std::optional<Users> users;       // CURVE required when set
   std::optional<KeyPair> server_keys;
+  // Remote workers and Slurm (docs/service.md, "Remote workers and Slurm").
+  std::string executor = "local";   // local: threads in the daemon; slurm: one sbatch per job
+  SlurmConfig slurm;                // with executor slurm
+  double worker_timeout_s = 30.0;   // a remote worker unheard this long is given up
 };
 
 // Throws std::invalid_argument when the endpoint is not loopback and no users are given.

@@ -67,7 +67,7 @@ void cancel(HandlerContext& context, const proto::CancelRequest& request, const 
       reply.set_message("job " + std::to_string(job.id()) + " cancelled before it started");
       return;
     case CancelOutcome::running:
-      if (!context.pool.cancel(job.id())) {
+      if (!context.pool.cancel(job.id()) && !(context.remote && context.remote->cancel(job.id()))) {
         throw RequestError(proto::CONFLICT, "job " + std::to_string(job.id()) + " is just finishing; see `pileflow show " +
                                                 std::to_string(job.id()) + "`");
       }
@@ -113,6 +113,22 @@ Caller identify(const HandlerContext& context, const proto::Request& request, co
   return {name, false};
 }
 
+// Under CURVE a worker key only acts as a worker and only a worker key does.
+void check_role(const HandlerContext& context, const proto::Request& request, const Caller& caller) {
+  if (!context.authenticated) return;
+  const auto body = request.body_case();
+  const bool worker_request = body == proto::Request::kWorkerTake || body == proto::Request::kWorkerReport ||
+                              body == proto::Request::kWorkerFinish;
+  if (worker_request && !caller.worker) {
+    throw RequestError(proto::PERMISSION_DENIED, "the key of " + caller.name +
+                                                     " is not listed with the worker role; only worker keys "
+                                                     "(`name public-key worker` in the users file) take jobs");
+  }
+  if (!worker_request && caller.worker && body != proto::Request::kPing) {
+    throw RequestError(proto::PERMISSION_DENIED, caller.name + " holds a worker key; a worker key only takes and runs jobs");
+  }
+}
+
 void dispatch(HandlerContext& context, const proto::Request& request, const Caller& caller, proto::Reply& reply) {
   switch (request.body_case()) {
     case proto::Request::kSubmit:
@@ -121,6 +137,7 @@ void dispatch(HandlerContext& context, const proto::Request& request, const Call
       return list(context, request.list(), reply);
     case proto::Request::kShow:
       *reply.add_jobs() = require_job(context.store, request.show().id(), true);
+      if (context.remote) context.remote->describe(*reply.mutable_jobs(0));
       return;
     case proto::Request::kCancel:
       return cancel(context, request.cancel(), caller, reply);
@@ -135,6 +152,11 @@ void dispatch(HandlerContext& context, const proto::Request& request, const Call
       reply.set_message("pileflowd protocol " + std::to_string(protocol::kVersion) + ", store schema " +
                         std::to_string(context.store.schema_version()));
       return;
+    case proto::Request::kWorkerTake:
+    case proto::Request::kWorkerReport:
+    case proto::Request::kWorkerFinish:
+      if (!context.remote) throw RequestError(proto::BAD_REQUEST, "this pileflowd takes no remote workers");
+      return context.remote->answer(request, caller.name, reply);
     case proto::Request::BODY_NOT_SET:
       throw RequestError(proto::BAD_REQUEST, "the request names no operation");
   }
@@ -158,7 +180,9 @@ proto::Reply answer(HandlerContext& context, const std::string& request_bytes, c
                                                  " is not spoken here (this pileflowd speaks " +
                                                  std::to_string(protocol::kVersion) + "); use a matching pileflow");
     }
-    dispatch(context, request, identify(context, request, authenticated_caller), reply);
+    const Caller caller = identify(context, request, authenticated_caller);
+    check_role(context, request, caller);
+    dispatch(context, request, caller, reply);
   } catch (const RequestError& e) {
     reply.Clear();
     reply.set_protocol_version(protocol::kVersion);

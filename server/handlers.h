@@ -5,6 +5,7 @@
 
 #include "pileflow.pb.h"
 #include "server/store.h"
+#include "server/worker_endpoint.h"
 #include "server/worker_pool.h"
 
 namespace pileflow::server {
@@ -12,12 +13,14 @@ namespace pileflow::server {
 struct Caller {
   std::string name;
   bool admin = false;
+  bool worker = false;  // a key listed with the worker role
 };
 
 struct HandlerContext {
   Store& store;
   WorkerPool& pool;
   bool authenticated;  // CURVE with --users: names come from keys, not from requests
+  RemoteJobs* remote = nullptr;  // remote workers (pileflow worker, Slurm)
 };
 
 // Parses the bytes as a Request and answers it. Never throws.

@@ -7,7 +7,7 @@
 
 namespace pileflow::server {
 
-std::optional<ndt::SampledProfile> initial_profile_for(Store& store, const proto::JobSpec& spec) {
+std::optional<std::string> initial_profile_csv_for(Store& store, const proto::JobSpec& spec) {
   if (spec.model() != proto::MODEL_NDT || spec.ndt_initial().rfind("job:", 0) != 0) return std::nullopt;
   const std::string name = spec.ndt_initial();
   const std::int64_t source_id = std::strtoll(name.c_str() + 4, nullptr, 10);
@@ -24,13 +24,22 @@ std::optional<ndt::SampledProfile> initial_profile_for(Store& store, const proto
     throw std::runtime_error("ndt_initial = " + name + ": job " + std::to_string(source_id) +
                              " stored no settled_profile.csv (is it a DEM job?)");
   }
-  std::istringstream in(csv->second);
-  const auto lab = analysis::read_lab_profiles(in, "settled_profile.csv of job " + std::to_string(source_id));
+  return csv->second;
+}
+
+ndt::SampledProfile settled_profile_from_csv(const std::string& csv, const std::string& ndt_initial) {
+  std::istringstream in(csv);
+  const auto lab = analysis::read_lab_profiles(in, "settled_profile.csv of " + ndt_initial);
   if (lab.series.h_mm.empty()) {
-    throw std::runtime_error("ndt_initial = " + name + ": the settled profile of job " + std::to_string(source_id) +
-                             " is empty");
+    throw std::runtime_error("ndt_initial = " + ndt_initial + ": the settled profile is empty");
   }
   return ndt::SampledProfile{lab.series.grid, lab.series.h_mm.front()};
+}
+
+std::optional<ndt::SampledProfile> initial_profile_for(Store& store, const proto::JobSpec& spec) {
+  const auto csv = initial_profile_csv_for(store, spec);
+  if (!csv) return std::nullopt;
+  return settled_profile_from_csv(*csv, spec.ndt_initial());
 }
 
 }  // namespace pileflow::server

@@ -80,11 +80,14 @@ Users Users::load(const std::filesystem::path& file) {
     if (!(words >> user.name)) continue;
     const std::string where = file.string() + ":" + std::to_string(number) + ": ";
     if (!(words >> user.public_key) || !is_z85_key(user.public_key)) {
-      throw std::runtime_error(where + "expected `name public-key [admin]` with a 40-character Z85 key");
+      throw std::runtime_error(where + "expected `name public-key [admin|worker]` with a 40-character Z85 key");
     }
     if (words >> flag) {
-      if (flag != "admin") throw std::runtime_error(where + "the third word may only be `admin`, not " + flag);
-      user.admin = true;
+      if (flag != "admin" && flag != "worker") {
+        throw std::runtime_error(where + "the third word may only be `admin` or `worker`, not " + flag);
+      }
+      user.admin = flag == "admin";
+      user.worker = flag == "worker";
     }
     if (words >> extra) throw std::runtime_error(where + "unexpected text after the user: " + extra);
     if (users.find_by_name(user.name)) throw std::runtime_error(where + "user " + user.name + " is listed twice");

@@ -1,6 +1,6 @@
 #pragma once
 // CURVE keys as Z85 text files (PREFIX.public, PREFIX.secret) and the users file
-// (`name public-key [admin]` per line; lines starting with `#` are comments).
+// (`name public-key [admin|worker]` per line; lines starting with `#` are comments).
 #include <filesystem>
 #include <optional>
 #include <string>
@@ -25,6 +25,7 @@ struct User {
   std::string name;
   std::string public_key;  // Z85
   bool admin = false;
+  bool worker = false;  // a `pileflow worker` key: may take and run jobs, nothing else
 };
 
 class Users {

@@ -111,6 +111,10 @@ Background::~Background() {
   }
 }
 
+void Background::signal(int signal_number) {
+  if (pid_ > 0) ::kill(pid_, signal_number);
+}
+
 CommandResult Background::finish(std::chrono::seconds timeout) {
   CommandResult result;
   const auto deadline = std::chrono::steady_clock::now() + timeout;

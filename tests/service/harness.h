@@ -49,6 +49,8 @@ class Background {
   Background(const Background&) = delete;
   Background& operator=(const Background&) = delete;
   CommandResult finish(std::chrono::seconds timeout = 300s);
+  void signal(int signal_number);
+  pid_t pid() const { return pid_; }
 
  private:
   std::unique_ptr<TempDir> capture_;
