@@ -73,7 +73,8 @@ class Slurm : public ::testing::Test {
 
 TEST_F(Slurm, ASweepRunsThroughSbatchAndMatchesInProcessRuns) {
   TempDir dir;
-  Daemon daemon(dir, {"--executor", "slurm", "--threads-per-job", "1", "--slurm-max-jobs", "4"});
+  Daemon daemon(dir, {"--executor", "slurm", "--threads-per-job", "1", "--slurm-max-jobs", "4", "--slurm-partition",
+                      "debug", "--slurm-extra", "--comment=pileflow-test --nice=0"});
   const auto sweep =
       daemon.client_json({"sweep", "--preset", "small-2d", "--set", "duration_s=0.2", "--set", "seed=11,12,13,14"});
   ASSERT_EQ(sweep["count"], 4);
@@ -89,6 +90,8 @@ TEST_F(Slurm, ASweepRunsThroughSbatchAndMatchesInProcessRuns) {
     EXPECT_NE(record.find("JobName=pileflow-" + std::to_string(id)), std::string::npos) << record;
     EXPECT_NE(record.find("JobState=COMPLETED"), std::string::npos) << record;
     EXPECT_NE(record.find("CPUs/Task=1"), std::string::npos) << record;
+    EXPECT_NE(record.find("Partition=debug"), std::string::npos) << record;        // --slurm-partition
+    EXPECT_NE(record.find("Comment=pileflow-test"), std::string::npos) << record;  // --slurm-extra
     EXPECT_EQ(job["state_hash"],
               local_state_hash({"duration_s=0.2", "seed=" + job["spec"]["seed"].get<std::string>()}));
   }
@@ -125,6 +128,26 @@ TEST_F(Slurm, AScancelFromOutsideRequeuesAndAPileflowCancelScancels) {
   const auto stopped = wait_for_job(daemon, long_id, std::chrono::seconds(120));
   EXPECT_EQ(stopped["state"], "cancelled") << stopped.dump();
   EXPECT_NE(slurm_record(slurm_id).find("JobState=CANCELLED"), std::string::npos) << slurm_record(slurm_id);
+  EXPECT_EQ(daemon.terminate(), 0);
+}
+
+TEST_F(Slurm, AWorkerKilledOnItsNodeIsRequeuedFromSlurmsRecord) {
+  const std::string reference = local_state_hash(kResumable);
+  TempDir dir;
+  Daemon daemon(dir, {"--executor", "slurm"});
+  const std::int64_t id = daemon.client_json(
+      {"submit", "--preset", "small-2d", "--set", kResumable[0], "--set", kResumable[1]})["id"];
+  wait_for_event(daemon, id, "checkpoint", "received");
+  const std::string first_slurm_id = daemon.client_json({"show", std::to_string(id)})["slurm_job_id"];
+  // SIGKILL to the batch job: the worker dies without a word, as on a crashed node; only
+  // Slurm's record (squeue/scontrol) tells the daemon.
+  const auto killed = shell("scancel --batch --signal=KILL " + first_slurm_id + " 2>&1");
+  ASSERT_EQ(killed.exit_code, 0) << killed.out;
+  wait_for_event(daemon, id, "state", "Slurm job " + first_slurm_id + " ended", std::chrono::seconds(120));
+  const auto done = wait_for_job(daemon, id, std::chrono::seconds(300));
+  EXPECT_EQ(done["state"], "succeeded") << done.dump();
+  EXPECT_EQ(done["state_hash"], reference);
+  EXPECT_GE(done["attempts"].get<int>(), 2);
   EXPECT_EQ(daemon.terminate(), 0);
 }
 
