@@ -169,6 +169,13 @@ void RemoteJobs::report(const proto::WorkerReportRequest& request, proto::Reply&
 }
 
 void RemoteJobs::finish(const proto::WorkerFinishRequest& request, proto::Reply& reply) {
+  // A retry of an outcome already stored (its reply was lost) is answered, not refused.
+  if (const auto done = handed_in_.find(request.job_id());
+      done != handed_in_.end() && done->second == request.attempt() && !leases_.count(request.job_id())) {
+    reply.set_message(job_text(request.job_id()) + " attempt " + std::to_string(request.attempt()) +
+                      ": its outcome was recorded already");
+    return;
+  }
   Lease lease = current_lease(request.job_id(), request.attempt());
   const std::int64_t id = lease.job_id;
   for (const auto& event : request.events()) store_.append_event(id, event.kind(), event.message(), event.sim_time_s());
@@ -201,6 +208,7 @@ void RemoteJobs::finish(const proto::WorkerFinishRequest& request, proto::Reply&
                                                " is not one of succeeded, failed, cancelled, interrupted");
   }
   leases_.erase(id);
+  handed_in_[id] = lease.attempt;
   reply.set_message(job_text(id) + " " + outcome + " recorded");
 }
 

@@ -83,6 +83,7 @@ class RemoteJobs {
   TakeNext take_next_;
   Release release_;
   std::map<std::int64_t, Lease> leases_;
+  std::map<std::int64_t, std::uint32_t> handed_in_;  // job -> attempt whose outcome was stored
 };
 
 // "key=value key=value" of a placement event, for describe().

@@ -151,6 +151,20 @@ TEST_F(Slurm, AWorkerKilledOnItsNodeIsRequeuedFromSlurmsRecord) {
   EXPECT_EQ(daemon.terminate(), 0);
 }
 
+TEST_F(Slurm, ANodeWithoutTheWorkerFailsTheJobAfterThreeStarts) {
+  TempDir dir;
+  Daemon daemon(dir, {"--executor", "slurm", "--slurm-worker", (dir / "no-such-pileflow").string()});
+  const std::int64_t id =
+      daemon.client_json({"submit", "--preset", "small-2d", "--set", "duration_s=0.2"})["id"];
+  const auto job = wait_for_job(daemon, id, std::chrono::seconds(180));
+  EXPECT_EQ(job["state"], "failed") << job.dump();
+  EXPECT_EQ(job["attempts"], 3) << job.dump();  // requeued twice, then given up (kMostUnreachedStarts)
+  const std::string error = job["error"];
+  EXPECT_NE(error.find("before a worker reached the daemon"), std::string::npos) << error;
+  EXPECT_NE(error.find(".out"), std::string::npos) << error;  // names the batch output to read
+  EXPECT_EQ(daemon.terminate(), 0);
+}
+
 TEST_F(Slurm, Kill9OfTheDaemonWhileSlurmJobsRunLosesNothing) {
   const std::string reference = local_state_hash(kResumable);
   TempDir dir;

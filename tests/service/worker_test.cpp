@@ -115,6 +115,17 @@ TEST(Workers, AWorkerGivenUpIsRefusedAndItsJobResumesElsewhere) {
   EXPECT_EQ(done["attempts"], 2);
   EXPECT_EQ(done["state_hash"], reference);
   EXPECT_GE(count_events(daemon, id, "resumed", "checkpoint"), 1);
+  // The rescuer's outcome sent again (as after a lost reply) is answered, and changes nothing.
+  proto::Request retry;
+  retry.set_protocol_version(protocol::kVersion);
+  retry.mutable_worker_finish()->set_job_id(id);
+  retry.mutable_worker_finish()->set_attempt(2);
+  retry.mutable_worker_finish()->set_outcome("failed");
+  proto::Reply answered;
+  ASSERT_TRUE(answered.ParseFromString(raw_request(daemon.endpoint(), retry.SerializeAsString()).value_or("")));
+  EXPECT_EQ(answered.code(), proto::OK) << answered.message();
+  EXPECT_NE(answered.message().find("recorded already"), std::string::npos) << answered.message();
+  EXPECT_EQ(daemon.client_json({"show", std::to_string(id)})["state"], "succeeded");
   // The stalled worker wakes up: its reports are refused and it stops without a result.
   stalled.signal(SIGCONT);
   const auto woke = stalled.finish(std::chrono::seconds(120));
