@@ -6,6 +6,7 @@
 #include "pileflow.pb.h"
 #include "server/job_files.h"
 #include "server/store.h"
+#include "server/worker_endpoint.h"
 #include "server/worker_pool.h"
 
 namespace pileflow::server {
@@ -13,6 +14,7 @@ namespace pileflow::server {
 struct Caller {
   std::string name;
   bool admin = false;
+  bool worker = false;  // a key listed with the worker role
 };
 
 struct HandlerContext {
@@ -20,6 +22,7 @@ struct HandlerContext {
   WorkerPool& pool;
   bool authenticated;  // CURVE with --users: names come from keys, not from requests
   const JobFiles* files = nullptr;  // snapshots and settled piles beside the store
+  RemoteJobs* remote = nullptr;  // remote workers (pileflow worker, Slurm)
 };
 
 // Parses the bytes as a Request and answers it. Never throws.
