@@ -15,19 +15,8 @@ constexpr double nan = std::numeric_limits<double>::quiet_NaN();
 // Sorts points into used and refused; mu = NaN skips the s >= mu test.
 void admit(const std::vector<TransportPoint>& points, double min_h_mm, double mu, FitResult& fit) {
   for (std::size_t i = 0; i < points.size(); ++i) {
-    const auto& p = points[i];
-    if (!p.refusal.empty()) {
-      fit.refused.push_back({i, Refusal::surface_match_refused, p.refusal});
-    } else if (!std::isfinite(p.slope) || !std::isfinite(p.h_mm) || !std::isfinite(p.velocity_mm_s)) {
-      fit.refused.push_back({i, Refusal::non_finite});
-    } else if (p.h_mm < min_h_mm || !(p.h_mm > 0.0)) {
-      fit.refused.push_back({i, Refusal::too_thin});
-    } else if (p.slope_window_lowest_h_mm < min_h_mm) {
-      fit.refused.push_back({i, Refusal::thin_slope_window});
-    } else if (!(p.slope > 0.0)) {
-      fit.refused.push_back({i, Refusal::non_positive_slope});
-    } else if (std::isfinite(mu) && p.slope >= mu) {
-      fit.refused.push_back({i, Refusal::slope_at_or_above_mu});
+    if (const auto reason = refusal_of(points[i], min_h_mm, mu)) {
+      fit.refused.push_back({i, *reason, *reason == Refusal::surface_match_refused ? points[i].refusal : ""});
     } else {
       fit.used.push_back(i);
     }
@@ -44,6 +33,16 @@ void slope_range(const std::vector<TransportPoint>& points, FitResult& fit, doub
 }
 
 }  // namespace
+
+std::optional<Refusal> refusal_of(const TransportPoint& p, double min_h_mm, double mu) {
+  if (!p.refusal.empty()) return Refusal::surface_match_refused;
+  if (!std::isfinite(p.slope) || !std::isfinite(p.h_mm) || !std::isfinite(p.velocity_mm_s)) return Refusal::non_finite;
+  if (p.h_mm < min_h_mm || !(p.h_mm > 0.0)) return Refusal::too_thin;
+  if (p.slope_window_lowest_h_mm < min_h_mm) return Refusal::thin_slope_window;
+  if (!(p.slope > 0.0)) return Refusal::non_positive_slope;
+  if (std::isfinite(mu) && p.slope >= mu) return Refusal::slope_at_or_above_mu;
+  return std::nullopt;
+}
 
 double ndt_velocity(double c, double mu, double v_vib_mm_s, double slope) {
   const double ratio = slope / mu;

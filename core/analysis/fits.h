@@ -2,6 +2,7 @@
 // The fits of SPEC §8: the NDT law for v_bar (c, mu free; mu fixed), the same law for the
 // surface velocity (c_0), the fluidised layer h_s/h = a s, and the consistency check.
 #include <limits>
+#include <optional>
 #include <string>
 #include <vector>
 
@@ -29,6 +30,12 @@ struct NdtFitOptions {
   // Slope at which the model's value is reported; NaN: the median admitted slope.
   double reference_slope = std::numeric_limits<double>::quiet_NaN();
 };
+
+// Why a transport fit refuses this point, or nullopt when it admits it: an upstream
+// refusal, a non-finite value, h below min_h_mm (or not positive), a slope window reaching
+// thinner pile, a slope <= 0, or (mu finite) a slope >= mu. Every transport fit and the
+// study's pooled fits (study.h) admit points by this one rule.
+std::optional<Refusal> refusal_of(const TransportPoint& p, double min_h_mm, double mu);
 
 // SPEC §8: v = (c v_vib / mu²) s / (1 - (s/mu)²).
 double ndt_velocity(double c, double mu, double v_vib_mm_s, double slope);

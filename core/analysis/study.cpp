@@ -13,11 +13,7 @@ namespace {
 
 constexpr double nan = std::numeric_limits<double>::quiet_NaN();
 
-bool admitted(const TransportPoint& p, double min_h_mm) {
-  return p.refusal.empty() && std::isfinite(p.slope) && std::isfinite(p.h_mm) && std::isfinite(p.velocity_mm_s) &&
-         p.slope > 0.0 && p.h_mm >= min_h_mm &&
-         !(std::isfinite(p.slope_window_lowest_h_mm) && p.slope_window_lowest_h_mm < min_h_mm);
-}
+bool admitted(const TransportPoint& p, double min_h_mm) { return !refusal_of(p, min_h_mm, nan); }
 
 // s / (mu^2 - s^2): the law per unit c v_vib.
 double shape(double mu, double s) { return s / (mu * mu - s * s); }

@@ -17,6 +17,7 @@
 #include <gtest/gtest.h>
 #include <zmq.hpp>
 
+#include "core/job/spec.h"
 #include "pileflow.pb.h"
 #include "server/protocol.h"
 #include "server/sqlite.h"
@@ -134,6 +135,30 @@ CommandResult Background::finish(std::chrono::seconds timeout) {
 }
 
 std::string build_path(const std::string& name) { return std::string(PILEFLOW_BUILD_DIR) + "/" + name; }
+
+void make_keys(const TempDir& dir, const std::vector<std::string>& names) {
+  for (const std::string& name : names) {
+    const auto made = run_program(build_path("pileflow"), {"keygen", "--out", (dir / name).string(), "--json"});
+    EXPECT_EQ(made.exit_code, 0) << made.err;
+  }
+}
+
+std::string public_key(const TempDir& dir, const std::string& name) {
+  std::ifstream in(dir / (name + ".public"));
+  std::string key;
+  in >> key;
+  return key;
+}
+
+proto::JobSpec tiny_spec() {
+  proto::JobSpec s = job::preset("small-2d");
+  s.set_disk_radius_mm(3.0);
+  s.set_slope_half_window_mm(1.0);
+  s.set_column_width_mm(0.5);
+  s.set_duration_s(0.1);
+  s.set_settle_max_s(0.2);
+  return s;
+}
 
 int free_loopback_port() {
   const int fd = ::socket(AF_INET, SOCK_STREAM, 0);

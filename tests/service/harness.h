@@ -13,6 +13,8 @@
 
 #include <nlohmann/json.hpp>
 
+#include "pileflow.pb.h"
+
 namespace pileflow::testing {
 
 using namespace std::chrono_literals;
@@ -59,6 +61,14 @@ class Background {
 
 std::string build_path(const std::string& name);
 int free_loopback_port();
+
+// `pileflow keygen --out dir/NAME` for each name (a test failure if one fails), and the
+// public key of one of them as the users file lists it.
+void make_keys(const TempDir& dir, const std::vector<std::string>& names);
+std::string public_key(const TempDir& dir, const std::string& name);
+
+// A short real job (a 3 mm disk, 0.1 s), so that a stored result is one the core computed.
+proto::JobSpec tiny_spec();
 
 class Daemon {
  public:

@@ -16,6 +16,7 @@ namespace pileflow::server {
 namespace {
 
 using pileflow::testing::TempDir;
+using pileflow::testing::tiny_spec;
 
 std::int64_t count_rows(const std::filesystem::path& path, const std::string& sql) {
   Database db(path.string());
@@ -40,16 +41,6 @@ TEST(Provenance, BothBinariesPrintTheirVersion) {
   EXPECT_FALSE(build.compiler.empty());
 }
 
-// A short real job, so that the stored result is one the core computed.
-proto::JobSpec tiny_spec() {
-  proto::JobSpec s = job::preset("small-2d");
-  s.set_disk_radius_mm(3.0);
-  s.set_slope_half_window_mm(1.0);
-  s.set_column_width_mm(0.5);
-  s.set_duration_s(0.1);
-  s.set_settle_max_s(0.2);
-  return s;
-}
 
 std::int64_t run_to_success(Store& store, const proto::JobSpec& spec, bool force) {
   const auto outcome = store.submit({spec}, "alice", force);

@@ -23,16 +23,8 @@ namespace {
 
 using pileflow::testing::FaultVfs;
 using pileflow::testing::TempDir;
+using pileflow::testing::tiny_spec;
 
-proto::JobSpec tiny_spec() {
-  proto::JobSpec s = job::preset("small-2d");
-  s.set_disk_radius_mm(3.0);
-  s.set_slope_half_window_mm(1.0);
-  s.set_column_width_mm(0.5);
-  s.set_duration_s(0.1);
-  s.set_settle_max_s(0.2);
-  return s;
-}
 
 std::int64_t scalar(const std::filesystem::path& path, const std::string& sql) {
   Database db(path.string());

@@ -138,16 +138,9 @@ TEST(Workers, AWorkerGivenUpIsRefusedAndItsJobResumesElsewhere) {
 
 TEST(Workers, OnlyKeysWithTheWorkerRoleTakeJobs) {
   TempDir dir;
-  for (const char* name : {"server", "alice", "runner", "mallory"}) {
-    const auto made = run_program(build_path("pileflow"), {"keygen", "--out", (dir / name).string(), "--json"});
-    ASSERT_EQ(made.exit_code, 0) << made.err;
-  }
-  auto public_key = [&](const std::string& name) {
-    std::ifstream in(dir / (name + ".public"));
-    std::string key;
-    in >> key;
-    return key;
-  };
+  make_keys(dir, {"server", "alice", "runner", "mallory"});
+  ASSERT_FALSE(::testing::Test::HasFailure()) << "keygen failed";
+  const auto public_key = [&](const std::string& name) { return pileflow::testing::public_key(dir, name); };
   {
     std::ofstream users(dir / "users");
     users << "alice " << public_key("alice") << "\n"
