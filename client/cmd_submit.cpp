@@ -1,6 +1,6 @@
 // pileflow submit / sweep: queue one job, or a grid of jobs with replicate seeds.
-#include <cmath>
 #include <cstdio>
+#include <fstream>
 #include <iostream>
 #include <memory>
 #include <random>
@@ -11,13 +11,14 @@
 #include "client/cmd_common.h"
 #include "client/command.h"
 #include "core/job/spec.h"
+#include "core/job/sweep.h"
 
 namespace pileflow::client {
 namespace {
 
 struct SubmitOptions {
   CommonOptions common;
-  std::string preset, spec_file;
+  std::string preset, spec_file, sweep_file;
   std::vector<std::string> sets;
   bool force = false;
   int replicates = 1;
@@ -45,80 +46,37 @@ proto::Reply send_specs(const CommonOptions& common, const std::vector<proto::Jo
   return connection.call(request);
 }
 
-// "a,b,c" or "lo:hi:step" (inclusive of hi within a small tolerance).
-std::vector<std::string> grid_values(const std::string& key, const std::string& text) {
-  std::vector<std::string> values;
-  if (text.find(':') != std::string::npos) {
-    std::vector<double> parts;
-    std::stringstream in(text);
-    std::string part;
-    while (std::getline(in, part, ':')) {
-      std::size_t used = 0;
-      double value = 0;
-      try {
-        value = std::stod(part, &used);
-      } catch (const std::exception&) {
-        used = 0;
-      }
-      if (used != part.size() || part.empty() || !std::isfinite(value)) {
-        throw job::SpecError(key, text, "a range lo:hi:step of three numbers");
-      }
-      parts.push_back(value);
-    }
-    if (parts.size() != 3 || parts[2] <= 0 || parts[1] < parts[0]) {
-      throw job::SpecError(key, text, "a range lo:hi:step with lo <= hi and step > 0");
-    }
-    const double count = std::floor((parts[1] - parts[0]) / parts[2] + 1e-9);
-    if (count > 10000) throw job::SpecError(key, text, "a range of at most 10000 values");
-    for (int i = 0; i <= static_cast<int>(count); ++i) {
-      char buffer[64];
-      std::snprintf(buffer, sizeof buffer, "%.12g", parts[0] + i * parts[2]);
-      values.emplace_back(buffer);
-    }
-    return values;
-  }
-  std::stringstream in(text);
-  std::string item;
-  while (std::getline(in, item, ',')) {
-    if (!item.empty()) values.push_back(item);
-  }
-  if (values.empty()) throw job::SpecError(key, text, "at least one value");
-  return values;
-}
-
-// The Cartesian product of the --set grids, replicates innermost (seed, seed+1, ...).
+// The Cartesian product of the --set grids, replicates innermost (seed, seed+1, ...); with
+// --file, the file's blocks, each on top of the file's base with the --set values applied.
 std::vector<proto::JobSpec> sweep_specs(const SubmitOptions& options) {
-  const proto::JobSpec base = spec_from_options(options.preset, options.spec_file, {});
-  std::vector<proto::JobSpec> specs = {base};
+  job::SweepBlock from_sets;
+  from_sets.replicates = options.replicates;
   const auto* descriptor = proto::JobSpec::descriptor();
+  std::vector<std::string> fixed;  // --set values applied to a sweep file's base
   for (const auto& assignment : options.sets) {
     const auto eq = assignment.find('=');
     if (eq == std::string::npos || eq == 0) throw job::SpecError("--set", assignment, "key=value");
     const std::string key = assignment.substr(0, eq), text = assignment.substr(eq + 1);
     const auto* field = descriptor->FindFieldByName(key);
     // A repeated field (a list such as analysis_r_mm) is one value, not a grid.
-    const auto values = field != nullptr && field->is_repeated() ? std::vector<std::string>{text} : grid_values(key, text);
-    std::vector<proto::JobSpec> expanded;
-    for (const auto& spec : specs) {
-      for (const auto& value : values) {
-        proto::JobSpec next = spec;
-        job::set_field(next, key, value);
-        expanded.push_back(std::move(next));
-      }
-    }
-    specs = std::move(expanded);
+    from_sets.axes.emplace_back(key, field != nullptr && field->is_repeated() ? std::vector<std::string>{text}
+                                                                             : job::grid_values(key, text));
+    fixed.push_back(assignment);
   }
   if (options.replicates < 1) throw std::invalid_argument("--replicates must be at least 1");
-  std::vector<proto::JobSpec> replicated;
-  for (const auto& spec : specs) {
-    for (int r = 0; r < options.replicates; ++r) {
-      proto::JobSpec next = spec;
-      next.set_seed(spec.seed() + static_cast<std::uint64_t>(r));
-      replicated.push_back(std::move(next));
-    }
+  if (options.sweep_file.empty()) {
+    return job::expand_sweep(spec_from_options(options.preset, options.spec_file, {}), {from_sets});
   }
-  for (const auto& spec : replicated) job::validate(spec);  // say which value is wrong before sending
-  return replicated;
+  if (!options.preset.empty() || !options.spec_file.empty()) {
+    throw std::invalid_argument("--file names its own preset: give either --file or --preset/--spec");
+  }
+  std::ifstream in(options.sweep_file);
+  if (!in) throw std::invalid_argument("cannot read the sweep file " + options.sweep_file);
+  std::stringstream text;
+  text << in.rdbuf();
+  auto sweep = job::parse_sweep_file(text.str(), options.sweep_file);
+  for (const auto& assignment : fixed) job::apply_assignment(sweep.base, assignment);
+  return job::expand_sweep(sweep.base, sweep.blocks);
 }
 
 void register_submit(CLI::App& app, int& exit_code) {
@@ -152,6 +110,8 @@ void register_sweep(CLI::App& app, int& exit_code) {
   add_spec_options(*command, *options, "a grid over a spec field: key=a,b,c or key=lo:hi:step (repeatable)");
   command->add_option("--replicates", options->replicates, "seeds per grid point (seed, seed+1, ...)")
       ->capture_default_str();
+  command->add_option("--file", options->sweep_file,
+                      "a sweep file (JSON: preset, set, grids; docs/service.md); --set values then fix fields of its base");
   command->callback([options, &exit_code] {
     run_guarded(exit_code, [&] {
       const auto specs = sweep_specs(*options);
