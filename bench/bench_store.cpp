@@ -2,7 +2,12 @@
 // finished jobs (fits, measurements, files), starts the real pileflowd on it, and times
 // ls (one page), show and table over ZeroMQ; then C clients issue R requests each.
 //
-//   build/bench_store [--jobs 10000] [--clients 20] [--requests 500]
+//   build/bench_store [--jobs 10000] [--clients 20] [--requests 500] [--running-jobs 0|2]
+//
+// With --running-jobs 2 the daemon runs two real DEM jobs (demo-2d, one thread each) once
+// with no requests and once (the same specs again, --force) under the load, the clients
+// going on past their R requests until both jobs end; it reports the jobs' stepping rate
+// (grain_steps_per_s) in both rounds.
 #include <arpa/inet.h>
 #include <netinet/in.h>
 #include <signal.h>
@@ -14,6 +19,7 @@
 #include <algorithm>
 #include <cmath>
 #include <functional>
+#include <optional>
 #include <atomic>
 #include <chrono>
 #include <cstdio>
@@ -27,7 +33,7 @@
 #include <zmq.hpp>
 
 #include "core/job/spec.h"
-#include "server/protocol.h"
+#include "proto/protocol.h"
 #include "server/store.h"
 #include "server/table.h"
 
@@ -142,15 +148,16 @@ double percentile(std::vector<double> values, double p) {
 }  // namespace
 
 int main(int argc, char** argv) {
-  int jobs = 10000, clients = 20, requests = 500;
+  int jobs = 10000, clients = 20, requests = 500, running_jobs = 0;
   for (int i = 1; i + 1 < argc; i += 2) {
     const std::string flag = argv[i];
     const int value = std::stoi(argv[i + 1]);
     if (flag == "--jobs") jobs = value;
     else if (flag == "--clients") clients = value;
     else if (flag == "--requests") requests = value;
+    else if (flag == "--running-jobs") running_jobs = value;
     else {
-      std::cerr << "usage: bench_store [--jobs N] [--clients C] [--requests R]\n";
+      std::cerr << "usage: bench_store [--jobs N] [--clients C] [--requests R] [--running-jobs 0|2]\n";
       return 2;
     }
   }
@@ -210,7 +217,8 @@ int main(int argc, char** argv) {
   // The real daemon on that store.
   const std::string endpoint = "tcp://127.0.0.1:" + std::to_string(free_port());
   const std::string daemon = (std::filesystem::path(argv[0]).parent_path() / "pileflowd").string();
-  std::vector<std::string> args = {daemon, "--db", database.string(), "--endpoint", endpoint};
+  std::vector<std::string> args = {daemon, "--db", database.string(), "--endpoint", endpoint, "--workers",
+                                   std::to_string(std::max(1, running_jobs))};
   std::vector<char*> argv_daemon;
   for (auto& a : args) argv_daemon.push_back(a.data());
   argv_daemon.push_back(nullptr);
@@ -271,7 +279,58 @@ int main(int argc, char** argv) {
     return r;
   }, 10);
 
-  // C clients, R requests each, all at once: a mix of show, ls and ping.
+  // Jobs on the daemon: submit (force: the same work every round), then their rates.
+  auto submit_jobs = [&](int n) {
+    auto request = versioned();
+    for (int k = 0; k < n; ++k) {
+      auto spec = job::preset("demo-2d");
+      spec.set_seed(static_cast<std::uint64_t>(k + 1));
+      *request.mutable_submit()->add_specs() = spec;
+    }
+    request.mutable_submit()->set_force(true);
+    proto::Reply reply;
+    if (!client.call(request, reply)) {
+      std::cerr << "submit: " << reply.message() << "\n";
+      std::exit(1);
+    }
+    return std::vector<std::int64_t>(reply.ids().begin(), reply.ids().end());
+  };
+  // nullopt while any job runs; else each job's grain_steps_per_s.
+  auto finished_rates = [&](const std::vector<std::int64_t>& ids) -> std::optional<std::vector<double>> {
+    std::vector<double> rates;
+    for (auto id : ids) {
+      auto request = versioned();
+      request.mutable_show()->set_id(id);
+      proto::Reply reply;
+      if (!client.call(request, reply) || reply.jobs_size() != 1) return std::nullopt;
+      const auto& job = reply.jobs(0);
+      if (!protocol::is_terminal_state(job.state())) return std::nullopt;
+      if (job.state() != protocol::kSucceeded) {
+        std::cerr << "job " << id << " " << job.state() << ": " << job.error() << "\n";
+        std::exit(1);
+      }
+      rates.push_back(job.result().grain_steps_per_s());
+    }
+    return rates;
+  };
+  std::vector<double> idle_rates;
+  if (running_jobs > 0) {
+    const auto ids = submit_jobs(running_jobs);
+    std::optional<std::vector<double>> rates;
+    while (!(rates = finished_rates(ids))) std::this_thread::sleep_for(200ms);
+    idle_rates = *rates;
+  }
+  const std::vector<std::int64_t> loaded_ids = running_jobs > 0 ? submit_jobs(running_jobs) : std::vector<std::int64_t>{};
+  std::atomic<bool> jobs_running{running_jobs > 0};
+  std::optional<std::vector<double>> loaded_rates;
+  std::jthread watcher([&] {
+    if (loaded_ids.empty()) return;  // the main thread's socket: it waits for the clients meanwhile
+    while (!(loaded_rates = finished_rates(loaded_ids))) std::this_thread::sleep_for(200ms);
+    jobs_running = false;
+  });
+
+  // C clients, R requests each, all at once: a mix of show, ls and ping; with running
+  // jobs, on past R until they end.
   std::atomic<int> answered{0}, lost{0};
   std::vector<std::vector<double>> latencies(static_cast<std::size_t>(clients));
   const auto load_start = Clock::now();
@@ -282,7 +341,7 @@ int main(int argc, char** argv) {
         Client mine(endpoint);
         std::mt19937 local(static_cast<unsigned>(c));
         std::uniform_int_distribution<std::int64_t> pick(1, jobs);
-        for (int i = 0; i < requests; ++i) {
+        for (int i = 0; i < requests || jobs_running; ++i) {
           auto request = versioned();
           if (i % 3 == 0) request.mutable_show()->set_id(pick(local));
           else if (i % 3 == 1) request.mutable_list()->set_limit(20);
@@ -300,6 +359,7 @@ int main(int argc, char** argv) {
       });
     }
   }
+  watcher.join();
   const double load_s = std::chrono::duration<double>(Clock::now() - load_start).count();
   std::vector<double> all;
   for (const auto& l : latencies) all.insert(all.end(), l.begin(), l.end());
@@ -308,6 +368,13 @@ int main(int argc, char** argv) {
               clients, requests, answered.load(), lost.load(), load_s, answered.load() / load_s,
               all.empty() ? 0.0 : percentile(all, 0.5), all.empty() ? 0.0 : percentile(all, 0.99),
               all.empty() ? 0.0 : percentile(all, 1.0));
+  if (running_jobs > 0 && loaded_rates) {
+    std::printf("\nrunning jobs (demo-2d, 1 thread each), grain_steps_per_s:\n");
+    for (std::size_t k = 0; k < idle_rates.size(); ++k) {
+      std::printf("  job %zu: idle daemon %.4g, under the load %.4g, ratio %.3f\n", k + 1, idle_rates[k],
+                  (*loaded_rates)[k], (*loaded_rates)[k] / idle_rates[k]);
+    }
+  }
   ::kill(pid, SIGTERM);
   ::waitpid(pid, nullptr, 0);
   if (!std::getenv("PILEFLOW_BENCH_KEEP")) std::filesystem::remove_all(dir);

@@ -12,7 +12,7 @@
 #include "core/analysis/analysis.h"
 #include "core/analysis/number_text.h"
 #include "core/job/dump_job.h"
-#include "server/checkpoint_file.h"
+#include "core/util/files.h"
 
 namespace pileflow::client {
 namespace {
@@ -252,9 +252,9 @@ int run_analyze_dump(const AnalyzeOptions& options) {
   if (!options.out_dir.empty()) {
     fs::create_directories(options.out_dir);
     for (const auto& [name, content] : out.files) {
-      server::write_file_atomically(fs::path(options.out_dir) / name, content);
+      util::write_file_atomically(fs::path(options.out_dir) / name, content);
     }
-    server::write_file_atomically(fs::path(options.out_dir) / "summary.json", out.summary.dump(2) + "\n");
+    util::write_file_atomically(fs::path(options.out_dir) / "summary.json", out.summary.dump(2) + "\n");
   }
   if (options.json) {
     std::cout << out.summary.dump() << "\n";

@@ -5,7 +5,7 @@
 
 #include "client/cmd_common.h"
 #include "client/command.h"
-#include "server/keys.h"
+#include "proto/keys.h"
 
 namespace pileflow::client {
 namespace {
@@ -28,8 +28,8 @@ void register_keygen(CLI::App& app, int& exit_code) {
       if (std::filesystem::exists(secret) && !options->overwrite) {
         throw std::invalid_argument(secret + " exists; --force replaces it (and locks out the old key)");
       }
-      const auto keys = server::generate_key_pair();
-      server::write_key_pair(options->prefix, keys);
+      const auto keys = protocol::generate_key_pair();
+      protocol::write_key_pair(options->prefix, keys);
       if (options->json) {
         std::cout << nlohmann::json{{"public", options->prefix + ".public"}, {"secret", secret},
                                     {"public_key", keys.public_key}}

@@ -22,7 +22,7 @@
 #include "core/job/lammps_export.h"
 #include "core/job/run.h"
 #include "core/job/spec.h"
-#include "server/checkpoint_file.h"
+#include "core/util/files.h"
 
 namespace pileflow::client {
 namespace {
@@ -57,7 +57,7 @@ std::string read_file(const std::string& path) {
 void write_outputs(const std::string& dir, const std::map<std::string, std::string>& files) {
   if (dir.empty()) return;
   fs::create_directories(dir);
-  for (const auto& [name, content] : files) server::write_file_atomically(fs::path(dir) / name, content);
+  for (const auto& [name, content] : files) util::write_file_atomically(fs::path(dir) / name, content);
 }
 
 proto::JobSpec build_spec(const RunArgs& args) {
@@ -146,7 +146,7 @@ int run_job_command(const RunArgs& args) {
     hooks.progress = [&](const job::Progress& p) { bar.update(p.fraction, p.stage, p.sim_time_s); };
   }
   if (!args.checkpoint_file.empty()) {
-    hooks.checkpoint = [&](std::string&& bytes) { server::write_file_atomically(args.checkpoint_file, bytes); };
+    hooks.checkpoint = [&](std::string&& bytes) { util::write_file_atomically(args.checkpoint_file, bytes); };
     if (args.checkpoint_every_s > 0) hooks.checkpoint_every = std::chrono::duration<double>(args.checkpoint_every_s);
   }
   if (!args.export_lammps_dir.empty()) {
@@ -154,7 +154,7 @@ int run_job_command(const RunArgs& args) {
     hooks.settled = [&](const dem::World& world) {
       fs::create_directories(args.export_lammps_dir);
       for (const auto& [name, content] : job::lammps_export(spec, world)) {
-        server::write_file_atomically(fs::path(args.export_lammps_dir) / name, content);
+        util::write_file_atomically(fs::path(args.export_lammps_dir) / name, content);
       }
     };
   }
@@ -199,7 +199,7 @@ int run_job_command(const RunArgs& args) {
   write_outputs(args.out_dir, out.files);
   if (snapshots) snapshots->finish();
   if (!args.out_dir.empty()) {
-    server::write_file_atomically(fs::path(args.out_dir) / "summary.json", out.summary.dump(2) + "\n");
+    util::write_file_atomically(fs::path(args.out_dir) / "summary.json", out.summary.dump(2) + "\n");
   }
   if (args.json) {
     std::cout << out.summary.dump() << "\n";

@@ -16,7 +16,7 @@
 #include "client/cmd_common.h"
 #include "client/command.h"
 #include "core/job/run.h"
-#include "server/initial_profile.h"
+#include "core/ndt/profile_transfer.h"
 
 namespace pileflow::client {
 namespace {
@@ -158,7 +158,7 @@ class JobRun {
     if (!resume.empty()) options.resume = &resume;
     std::optional<ndt::SampledProfile> profile;
     if (!task_.initial_profile_csv().empty()) {
-      profile = server::settled_profile_from_csv(task_.initial_profile_csv(), task_.spec().ndt_initial());
+      profile = ndt::settled_profile_from_csv(task_.initial_profile_csv(), task_.spec().ndt_initial());
       options.initial_profile = &*profile;
     }
     log(tag_ + ": running on " + std::to_string(options.threads) + " thread(s)" +

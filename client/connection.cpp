@@ -45,8 +45,8 @@ Connection::Connection(ConnectionOptions options) : options_(std::move(options))
     if (options_.server_key.empty()) {
       throw std::invalid_argument("--key needs the server's public key too: --server-key FILE or PILEFLOW_SERVER_KEY");
     }
-    keys_ = server::read_key_pair(options_.key);
-    server_public_key_ = server::read_public_key(options_.server_key);
+    keys_ = protocol::read_key_pair(options_.key);
+    server_public_key_ = protocol::read_public_key(options_.server_key);
   } else if (!options_.server_key.empty()) {
     throw std::invalid_argument("--server-key needs your own key pair too: --key PREFIX or PILEFLOW_KEY");
   }

@@ -12,8 +12,8 @@
 #include <zmq.hpp>
 
 #include "pileflow.pb.h"
-#include "server/keys.h"
-#include "server/protocol.h"
+#include "proto/keys.h"
+#include "proto/protocol.h"
 
 namespace pileflow::client {
 
@@ -65,7 +65,7 @@ class Connection {
   static constexpr std::chrono::milliseconds kRefusedPause{150};
 
   ConnectionOptions options_;
-  std::optional<server::KeyPair> keys_;
+  std::optional<protocol::KeyPair> keys_;
   std::string server_public_key_;
   zmq::context_t context_;
   std::optional<zmq::socket_t> socket_;

@@ -7,7 +7,7 @@
 #include <string>
 
 #include "core/util/gzip.h"
-#include "server/checkpoint_file.h"
+#include "core/util/files.h"
 
 namespace pileflow::client {
 
@@ -24,7 +24,7 @@ SnapshotFiles::SnapshotFiles(fs::path directory, const std::string& format) : di
 void SnapshotFiles::write(const interop::GrainSnapshot& snapshot) {
   const std::string stem = interop::snapshot_stem(snapshot.index);
   const fs::path path = directory_ / (stem + (vtk_ ? ".vtp" : ".dump"));
-  server::write_file_atomically(path, vtk_ ? interop::snapshot_vtp(snapshot) : interop::snapshot_dump(snapshot));
+  util::write_file_atomically(path, vtk_ ? interop::snapshot_vtp(snapshot) : interop::snapshot_dump(snapshot));
   written_.push_back(path);
   if (vtk_) entries_.push_back({snapshot.t_s, path.filename().string()});
 }
@@ -32,7 +32,7 @@ void SnapshotFiles::write(const interop::GrainSnapshot& snapshot) {
 std::vector<fs::path> SnapshotFiles::finish() {
   if (vtk_) {
     const fs::path pvd = directory_ / "snapshots.pvd";
-    server::write_file_atomically(pvd, interop::snapshot_pvd(entries_));
+    util::write_file_atomically(pvd, interop::snapshot_pvd(entries_));
     written_.push_back(pvd);
   }
   return written_;
@@ -52,7 +52,7 @@ interop::GrainSnapshot stored_snapshot(const std::string& name, const std::strin
   if (fd < 0) throw std::runtime_error("cannot create a temporary file for " + name);
   ::close(fd);
   try {
-    server::write_file_atomically(path, util::gunzip(gzip_bytes));
+    util::write_file_atomically(path, util::gunzip(gzip_bytes));
     const auto frames = interop::read_lammps_dump(path);
     ::unlink(path);
     if (frames.size() != 1) throw std::runtime_error(name + " holds " + std::to_string(frames.size()) + " frames, not 1");

@@ -8,7 +8,7 @@
 
 #include "core/job/run.h"
 #include "fuzz/checkpoint_seal.h"
-#include "server/protocol.h"
+#include "proto/protocol.h"
 
 int main(int argc, char** argv) {
   if (argc != 3) {

@@ -30,7 +30,4 @@ class CheckpointFiles {
   std::filesystem::path directory_;
 };
 
-// Writes bytes to path atomically and durably; throws std::runtime_error with errno text.
-void write_file_atomically(const std::filesystem::path& path, const std::string& bytes);
-
 }  // namespace pileflow::server

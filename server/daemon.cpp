@@ -19,7 +19,7 @@
 #include "server/job_files.h"
 #include "server/handlers.h"
 #include "server/job_runner.h"
-#include "server/protocol.h"
+#include "proto/protocol.h"
 #include "server/scheduler.h"
 #include "server/store.h"
 #include "server/worker_endpoint.h"
@@ -190,7 +190,7 @@ class Loop {
   Caller authenticated_caller(zmq::message_t& message) const {
     try {
       const std::string name = message.gets("User-Id");
-      const User* user = config_.users->find_by_name(name);
+      const protocol::User* user = config_.users->find_by_name(name);
       return {name, user != nullptr && user->admin, user != nullptr && user->worker};
     } catch (const zmq::error_t&) {
       return {"", false, false};

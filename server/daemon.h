@@ -9,7 +9,7 @@
 #include <string>
 
 #include "server/executor_slurm.h"
-#include "server/keys.h"
+#include "proto/keys.h"
 
 namespace pileflow::server {
 
@@ -18,8 +18,8 @@ struct DaemonConfig {
   std::string endpoint;
   int workers = 1;
   int threads_per_job = 1;
-  std::optional<Users> users;       // CURVE required when set
-  std::optional<KeyPair> server_keys;
+  std::optional<protocol::Users> users;       // CURVE required when set
+  std::optional<protocol::KeyPair> server_keys;
   // Remote workers and Slurm (docs/service.md, "Remote workers and Slurm").
   std::string executor = "local";   // local: threads in the daemon; slurm: one sbatch per job
   SlurmConfig slurm;                // with executor slurm

@@ -4,7 +4,7 @@
 
 #include "core/job/run.h"
 #include "core/job/spec.h"
-#include "server/protocol.h"
+#include "proto/protocol.h"
 #include "server/request_error.h"
 #include "server/table.h"
 

@@ -1,9 +1,8 @@
 #include "server/initial_profile.h"
 
-#include <sstream>
 #include <stdexcept>
 
-#include "core/analysis/lab_file.h"
+#include "core/ndt/profile_transfer.h"
 
 namespace pileflow::server {
 
@@ -27,19 +26,10 @@ std::optional<std::string> initial_profile_csv_for(Store& store, const proto::Jo
   return csv->second;
 }
 
-ndt::SampledProfile settled_profile_from_csv(const std::string& csv, const std::string& ndt_initial) {
-  std::istringstream in(csv);
-  const auto lab = analysis::read_lab_profiles(in, "settled_profile.csv of " + ndt_initial);
-  if (lab.series.h_mm.empty()) {
-    throw std::runtime_error("ndt_initial = " + ndt_initial + ": the settled profile is empty");
-  }
-  return ndt::SampledProfile{lab.series.grid, lab.series.h_mm.front()};
-}
-
 std::optional<ndt::SampledProfile> initial_profile_for(Store& store, const proto::JobSpec& spec) {
   const auto csv = initial_profile_csv_for(store, spec);
   if (!csv) return std::nullopt;
-  return settled_profile_from_csv(*csv, spec.ndt_initial());
+  return ndt::settled_profile_from_csv(*csv, spec.ndt_initial());
 }
 
 }  // namespace pileflow::server

@@ -14,9 +14,8 @@ namespace pileflow::server {
 // when it has no stored profile.
 std::optional<ndt::SampledProfile> initial_profile_for(Store& store, const proto::JobSpec& spec);
 
-// The two halves of it, for a remote worker: the daemon looks up the stored
-// settled_profile.csv (same errors), the worker reads it.
+// The stored settled_profile.csv alone (same errors), for a remote worker, which reads it
+// with ndt::settled_profile_from_csv.
 std::optional<std::string> initial_profile_csv_for(Store& store, const proto::JobSpec& spec);
-ndt::SampledProfile settled_profile_from_csv(const std::string& csv, const std::string& ndt_initial);
 
 }  // namespace pileflow::server

@@ -6,7 +6,7 @@
 #include <sstream>
 #include <stdexcept>
 
-#include "server/checkpoint_file.h"
+#include "core/util/files.h"
 
 namespace pileflow::server {
 
@@ -24,7 +24,7 @@ void JobFiles::write(std::int64_t job_id, const std::string& name, const std::st
   });
   if (!plain) throw std::invalid_argument("a job file name is letters, digits, - _ . (not " + name + ")");
   std::filesystem::create_directories(directory(job_id));
-  write_file_atomically(directory(job_id) / name, bytes);
+  util::write_file_atomically(directory(job_id) / name, bytes);
 }
 
 std::vector<std::string> JobFiles::list(std::int64_t job_id) const {

@@ -7,7 +7,7 @@
 #include "core/job/run.h"
 #include "core/job/spec.h"
 #include "server/initial_profile.h"
-#include "server/protocol.h"
+#include "proto/protocol.h"
 #include "core/util/gzip.h"
 
 namespace pileflow::server {

@@ -8,7 +8,7 @@
 
 #include "core/util/build_info.h"
 #include "server/daemon.h"
-#include "server/protocol.h"
+#include "proto/protocol.h"
 
 namespace {
 
@@ -53,8 +53,8 @@ int main(int argc, char** argv) {
   CLI11_PARSE(app, argc, argv);
   try {
     config.database = database;
-    if (!users_file.empty()) config.users = pileflow::server::Users::load(users_file);
-    if (!server_key.empty()) config.server_keys = pileflow::server::read_key_pair(server_key);
+    if (!users_file.empty()) config.users = pileflow::protocol::Users::load(users_file);
+    if (!server_key.empty()) config.server_keys = pileflow::protocol::read_key_pair(server_key);
     std::istringstream extra(slurm_extra);
     for (std::string word; extra >> word;) config.slurm.extra.push_back(word);
     if (config.slurm.worker_command.empty()) {
@@ -67,7 +67,7 @@ int main(int argc, char** argv) {
         throw std::invalid_argument("--executor slurm with --users needs --worker-key PREFIX: the key pair its workers "
                                     "use, listed with the worker role in the users file");
       }
-      pileflow::server::read_key_pair(worker_key);  // refuse a missing key now, not on every node
+      pileflow::protocol::read_key_pair(worker_key);  // refuse a missing key now, not on every node
       config.slurm.worker_key = std::filesystem::absolute(worker_key).string();
       config.slurm.server_public_key = std::filesystem::absolute(server_key).string() + ".public";
     }

@@ -8,7 +8,7 @@
 
 #include "core/job/spec.h"
 #include "core/util/build_info.h"
-#include "server/protocol.h"
+#include "proto/protocol.h"
 #include "server/schema.h"
 
 namespace pileflow::server {

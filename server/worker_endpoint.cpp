@@ -5,7 +5,7 @@
 #include <sstream>
 
 #include "server/initial_profile.h"
-#include "server/protocol.h"
+#include "proto/protocol.h"
 #include "server/request_error.h"
 
 namespace pileflow::server {

@@ -5,11 +5,11 @@
 
 #include <zmq_addon.hpp>
 
-#include "server/protocol.h"
+#include "proto/protocol.h"
 
 namespace pileflow::server {
 
-void answer_zap(zmq::socket_t& zap, const Users& users) {
+void answer_zap(zmq::socket_t& zap, const protocol::Users& users) {
   std::vector<zmq::message_t> request;
   if (!zmq::recv_multipart(zap, std::back_inserter(request), zmq::recv_flags::dontwait)) return;
   // version, request id, domain, address, identity, mechanism, credentials...
@@ -19,7 +19,7 @@ void answer_zap(zmq::socket_t& zap, const Users& users) {
     const auto mechanism = request[5].to_string_view();
     if (mechanism != "CURVE") {
       text = "only CURVE is accepted";
-    } else if (const User* user = users.find_by_raw_key(request[6].to_string_view())) {
+    } else if (const protocol::User* user = users.find_by_raw_key(request[6].to_string_view())) {
       status = "200";
       text = "OK";
       user_id = user->name;

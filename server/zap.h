@@ -3,11 +3,11 @@
 // the users list is accepted with the user's name as User-Id, any other key is refused.
 #include <zmq.hpp>
 
-#include "server/keys.h"
+#include "proto/keys.h"
 
 namespace pileflow::server {
 
 // Reads one ZAP request from the socket and answers it.
-void answer_zap(zmq::socket_t& zap, const Users& users);
+void answer_zap(zmq::socket_t& zap, const protocol::Users& users);
 
 }  // namespace pileflow::server

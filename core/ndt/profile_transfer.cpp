@@ -2,7 +2,10 @@
 
 #include <algorithm>
 #include <cmath>
+#include <sstream>
 #include <stdexcept>
+
+#include "core/analysis/lab_file.h"
 
 namespace pileflow::ndt {
 namespace {
@@ -135,6 +138,15 @@ std::vector<double> bin_averages(const Mesh& mesh, const std::vector<double>& h,
     out[b] = weighted / measure_between(mesh.geometry, lo, hi);
   }
   return out;
+}
+
+SampledProfile settled_profile_from_csv(const std::string& csv, const std::string& ndt_initial) {
+  std::istringstream in(csv);
+  const auto lab = analysis::read_lab_profiles(in, "settled_profile.csv of " + ndt_initial);
+  if (lab.series.h_mm.empty()) {
+    throw std::runtime_error("ndt_initial = " + ndt_initial + ": the settled profile is empty");
+  }
+  return SampledProfile{lab.series.grid, lab.series.h_mm.front()};
 }
 
 }  // namespace pileflow::ndt

@@ -2,6 +2,7 @@
 // Moving heights between the solver's cells and other grids: the initial profile onto the
 // cells, and the cells onto the DEM-like output bins (SPEC §7.1), so the same analysis
 // applies to both models.
+#include <string>
 #include <vector>
 
 #include "core/analysis/frame.h"
@@ -27,5 +28,10 @@ analysis::ProfileGrid output_grid(const Mesh& mesh, double bin_mm);
 // whole cells keeps their volume.
 std::vector<double> bin_averages(const Mesh& mesh, const std::vector<double>& h,
                                  const analysis::ProfileGrid& grid);
+
+// The first profile of a laboratory-format CSV (a DEM job's settled_profile.csv), the
+// initial pile of a continuum job with ndt_initial = "job:<id>" (named in messages).
+// Throws std::runtime_error (or analysis::LabFormatError) when it holds no profile.
+SampledProfile settled_profile_from_csv(const std::string& csv, const std::string& ndt_initial);
 
 }  // namespace pileflow::ndt

@@ -7,7 +7,7 @@
 
 #include "core/job/spec.h"
 #include "pileflow.pb.h"
-#include "server/protocol.h"
+#include "proto/protocol.h"
 #include "tests/service/harness.h"
 
 namespace pileflow::testing {

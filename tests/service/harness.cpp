@@ -19,7 +19,7 @@
 
 #include "core/job/spec.h"
 #include "pileflow.pb.h"
-#include "server/protocol.h"
+#include "proto/protocol.h"
 #include "server/sqlite.h"
 
 extern char** environ;

@@ -12,7 +12,7 @@
 #include <gtest/gtest.h>
 
 #include "pileflow.pb.h"
-#include "server/protocol.h"
+#include "proto/protocol.h"
 #include "tests/service/harness.h"
 
 namespace pileflow::testing {

@@ -6,7 +6,7 @@
 #include <string>
 #include <vector>
 
-namespace pileflow::server {
+namespace pileflow::protocol {
 
 struct KeyPair {
   std::string public_key;  // Z85, 40 characters
@@ -42,4 +42,4 @@ class Users {
 
 bool is_z85_key(std::string_view text);
 
-}  // namespace pileflow::server
+}  // namespace pileflow::protocol

@@ -1,4 +1,4 @@
-#include "server/keys.h"
+#include "proto/keys.h"
 
 #include <sys/stat.h>
 #include <zmq.h>
@@ -8,9 +8,9 @@
 #include <sstream>
 #include <stdexcept>
 
-#include "server/checkpoint_file.h"
+#include "core/util/files.h"
 
-namespace pileflow::server {
+namespace pileflow::protocol {
 namespace {
 
 std::string read_key_file(const std::filesystem::path& path) {
@@ -50,9 +50,9 @@ void write_key_pair(const std::string& prefix, const KeyPair& keys) {
   const std::filesystem::path secret = prefix + ".secret";
   const std::filesystem::path public_file = prefix + ".public";
   if (!secret.parent_path().empty()) std::filesystem::create_directories(secret.parent_path());
-  write_file_atomically(secret, keys.secret_key + "\n");
+  util::write_file_atomically(secret, keys.secret_key + "\n");
   ::chmod(secret.c_str(), 0600);
-  write_file_atomically(public_file, keys.public_key + "\n");
+  util::write_file_atomically(public_file, keys.public_key + "\n");
 }
 
 KeyPair read_key_pair(const std::string& prefix) {
@@ -116,4 +116,4 @@ const User* Users::find_by_name(std::string_view name) const {
   return nullptr;
 }
 
-}  // namespace pileflow::server
+}  // namespace pileflow::protocol
