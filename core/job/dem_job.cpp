@@ -545,10 +545,7 @@ class Runner {
     return s;
   }
 
-  double gamma() const {
-    const double omega = 2.0 * std::numbers::pi * spec_.frequency_hz();
-    return spec_.amplitude_mm() * omega * omega / spec_.gravity_mm_s2();
-  }
+  double gamma() const { return job::gamma(spec_); }
 
   void report_removals() {
     const std::uint64_t removed = state_.world->removed().count;
@@ -606,10 +603,6 @@ CheckpointRefused::CheckpointRefused(const std::string& why) : std::runtime_erro
 
 void check_checkpoint(const std::string& bytes, const proto::JobSpec& spec, bool verify_checksum) {
   (void)decode(bytes, checkpoint_bounds(spec), 1, verify_checksum);
-}
-
-double v_vib_mm_s(const proto::JobSpec& spec) {
-  return spec.amplitude_mm() * 2.0 * std::numbers::pi * spec.frequency_hz();
 }
 
 std::vector<double> snapshot_times_s(const proto::JobSpec& spec) {

@@ -38,8 +38,6 @@ struct DemRecord {
   std::string state_hash;
 };
 
-// v_vib = A 2 pi f (SPEC §5), mm/s.
-double v_vib_mm_s(const proto::JobSpec& spec);
 // The displacement window of the velocity profiles: velocity_periods whole periods.
 double velocity_window_s(const proto::JobSpec& spec);
 // The nominal snapshot times after the ramp, k * snapshot_every_s up to duration_s

@@ -91,7 +91,7 @@ void fill_outputs(const proto::JobSpec& spec, const analysis::ProfileSeries& ser
   s["wall_s"] = r.wall_s();
   s["grain_steps_per_s"] = r.grain_steps_per_s();
   s["state_hash"] = r.state_hash();
-  s["v_vib_mm_s"] = spec.amplitude_mm() * 2.0 * std::numbers::pi * spec.frequency_hz();
+  s["v_vib_mm_s"] = v_vib_mm_s(spec);
   s["fits"] = fit_values;
   json files = json::array();
   for (const auto& [name, content] : out.files) files.push_back(name);

@@ -3,6 +3,7 @@
 #include <algorithm>
 #include <charconv>
 #include <cmath>
+#include <numbers>
 #include <cstdio>
 #include <sstream>
 
@@ -146,6 +147,15 @@ std::optional<std::string> field_text(const proto::JobSpec& spec, const FieldDes
     case FieldDescriptor::CPPTYPE_MESSAGE: break;
   }
   return std::nullopt;
+}
+
+double v_vib_mm_s(const proto::JobSpec& spec) {
+  return spec.amplitude_mm() * 2.0 * std::numbers::pi * spec.frequency_hz();
+}
+
+double gamma(const proto::JobSpec& spec) {
+  const double omega = 2.0 * std::numbers::pi * spec.frequency_hz();
+  return spec.amplitude_mm() * omega * omega / spec.gravity_mm_s2();
 }
 
 std::string format_number(double value) {

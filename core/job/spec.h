@@ -54,6 +54,11 @@ void validate(const proto::JobSpec& spec);
 // job's files, and an identical job without snapshots must not stand in for one with them.
 std::string spec_hash(const proto::JobSpec& spec);
 
+// The vibration's peak speed v_vib = A 2 pi f (mm/s) and its peak acceleration in units of
+// gravity, Gamma = A (2 pi f)^2 / g (physics §5).
+double v_vib_mm_s(const proto::JobSpec& spec);
+double gamma(const proto::JobSpec& spec);
+
 // The contact law's parameters of a spec (core units), for dem::derive_contact_law.
 dem::ContactParameters contact_parameters(const proto::JobSpec& spec);
 
