@@ -41,6 +41,7 @@ struct RunArgs {
   int threads = 1;
   bool json = false;
   std::string calibrated_from;  // a DEM job's --out directory or daemon job id
+  std::string calibrate_on = "profile";
   std::string endpoint;
   std::string export_lammps_dir;
   std::string snapshot_format = "vtk";
@@ -124,6 +125,83 @@ int run_scene_command(const RunArgs& args) {
   return 0;
 }
 
+nlohmann::json misfits_json(const std::vector<ndt::Misfit>& misfits, const char* position) {
+  nlohmann::json out = nlohmann::json::array();
+  for (const ndt::Misfit& m : misfits) {
+    out.push_back({{position, m.position},
+                   {"points", m.points},
+                   {"rms_mm", m.rms_mm},
+                   {"relative_l2", std::isfinite(m.relative_l2) ? nlohmann::json(m.relative_l2) : nlohmann::json()}});
+  }
+  return out;
+}
+
+// The JSON summary's "calibrated_from": which estimator, its c and mu and, for the profile
+// fit, its errors and misfits beside those of the point fit on the same profiles.
+nlohmann::json calibration_json(const Calibration& calibration) {
+  nlohmann::json j = {{"source", calibration.source},
+                      {"estimator", to_string(calibration.estimator)},
+                      {"fit", calibration.fit},
+                      {"c", calibration.c},
+                      {"mu", calibration.mu}};
+  if (!calibration.points_fit.empty()) {
+    j["points"] = {{"fit", calibration.points_fit}, {"c", calibration.points_c}, {"mu", calibration.points_mu}};
+    if (calibration.points_misfit && calibration.points_misfit->ok) {
+      j["points"]["profile_relative_l2"] = calibration.points_misfit->relative_l2;
+    }
+  }
+  if (const auto& f = calibration.profile_fit) {
+    j["c_err"] = f->c_err;
+    j["mu_err"] = f->mu_err;
+    j["correlation"] = f->correlation;
+    j["profile_relative_l2"] = f->relative_l2;
+    j["profile_rms_mm"] = f->rms_mm;
+    j["profile_relative_change"] = f->relative_change;
+    j["profile_points"] = f->points;
+    j["profile_frames"] = f->frames;
+    j["model_runs"] = f->solves;
+    j["misfit_by_radius"] = misfits_json(f->by_radius, "r_mm");
+    j["misfit_by_time"] = misfits_json(f->by_time, "t_s");
+  }
+  return j;
+}
+
+// A few evenly spaced entries of a misfit list, as "position: relative %".
+std::string sampled_misfits(const std::vector<ndt::Misfit>& misfits, const char* unit) {
+  std::string line;
+  constexpr std::size_t kShown = 6;
+  for (std::size_t n = 0; n < kShown && misfits.size() > 1; ++n) {
+    const ndt::Misfit& m = misfits[n * (misfits.size() - 1) / (kShown - 1)];
+    char text[64];
+    std::snprintf(text, sizeof text, "%s%.3g %s: %.1f %%", line.empty() ? "" : ", ", m.position, unit,
+                  100.0 * m.relative_l2);
+    line += text;
+  }
+  return line;
+}
+
+void print_calibration(const Calibration& calibration) {
+  const auto& f = calibration.profile_fit;
+  if (!f) {
+    std::printf("calibrated from %s (points, %s fit): c = %.5g, mu = %.5g\n", calibration.source.c_str(),
+                calibration.fit.c_str(), calibration.c, calibration.mu);
+    return;
+  }
+  std::printf("calibrated from %s (profile fit, %zu heights in %zu frames, %zu model runs): c = %.5g +- %.2g, "
+              "mu = %.5g +- %.2g, correlation %.3f\n",
+              calibration.source.c_str(), f->points, f->frames, f->solves, f->c, f->c_err, f->mu, f->mu_err,
+              f->correlation);
+  std::printf("  misfit of h(r, t): %.1f %% relative L2 (rms %.3g mm; the pile changed by %.1f %%)\n",
+              100.0 * f->relative_l2, f->rms_mm, 100.0 * f->relative_change);
+  if (calibration.points_misfit && calibration.points_misfit->ok) {
+    std::printf("  the point fit (%s: c = %.5g, mu = %.5g) misses the same profiles by %.1f %%\n",
+                calibration.points_fit.c_str(), calibration.points_c, calibration.points_mu,
+                100.0 * calibration.points_misfit->relative_l2);
+  }
+  std::printf("  misfit by radius: %s\n", sampled_misfits(f->by_radius, "mm").c_str());
+  std::printf("  misfit by time: %s\n", sampled_misfits(f->by_time, "s").c_str());
+}
+
 int run_job_command(const RunArgs& args) {
   proto::JobSpec spec = build_spec(args);
   std::optional<Calibration> calibration;
@@ -135,7 +213,10 @@ int run_job_command(const RunArgs& args) {
     }
     ConnectionOptions connection;
     connection.endpoint = args.endpoint;
-    calibration = load_calibration(args.calibrated_from, connection);
+    CalibrationOptions calibration_options;
+    calibration_options.estimator = parse_estimator(args.calibrate_on);
+    calibration_options.cells = spec.ndt_cells();
+    calibration = load_calibration(args.calibrated_from, connection, calibration_options);
     apply_calibration(*calibration, spec);
   }
   job::validate(spec);
@@ -186,10 +267,7 @@ int run_job_command(const RunArgs& args) {
   }
   job::Output out = job::run(spec, hooks, options);
   if (show_progress) bar.finish();
-  if (calibration) {
-    out.summary["calibrated_from"] = {{"source", calibration->source}, {"fit", calibration->fit},
-                                      {"c", calibration->c}, {"mu", calibration->mu}};
-  }
+  if (calibration) out.summary["calibrated_from"] = calibration_json(*calibration);
   // "files" lists what was written: nothing without --out, else the outputs and summary.json.
   if (args.out_dir.empty()) {
     out.summary["files"] = nlohmann::json::array();
@@ -204,10 +282,7 @@ int run_job_command(const RunArgs& args) {
   if (args.json) {
     std::cout << out.summary.dump() << "\n";
   } else {
-    if (calibration) {
-      std::printf("calibrated from %s (%s fit): c = %.5g, mu = %.5g\n", calibration->source.c_str(),
-                  calibration->fit.c_str(), calibration->c, calibration->mu);
-    }
+    if (calibration) print_calibration(*calibration);
     print_human(out.summary, out.result);
     if (!args.out_dir.empty()) std::printf("outputs in %s\n", args.out_dir.c_str());
   }
@@ -228,9 +303,14 @@ const RegisterCommand kRun([](CLI::App& app, int& exit_code) {
   cmd->add_option("--checkpoint-every", args->checkpoint_every_s, "wall seconds between checkpoints");
   cmd->add_option("--resume", args->resume_file, "resume from a checkpoint file");
   cmd->add_flag("--json", args->json, "print one JSON object");
-  cmd->add_option("--calibrated-from", args->calibrated_from,
+  CLI::Option* calibrated_from = cmd->add_option("--calibrated-from", args->calibrated_from,
                   "model=ndt with c and mu from a finished DEM job: its --out DIR, or a pileflowd job id "
                   "(with ndt_initial=job:..., that job's settled profile is the initial pile)");
+  cmd->add_option("--calibrate-on", args->calibrate_on,
+                  "with --calibrated-from: profile (fit the model to the job's whole h(r, t)) or points (the job's "
+                  "fit of v_bar against slope)")
+      ->capture_default_str()
+      ->needs(calibrated_from);
   cmd->add_option("--endpoint", args->endpoint, "pileflowd endpoint for --calibrated-from ID");
   cmd->add_option("--export-lammps", args->export_lammps_dir,
                   "write the settled pile as a LAMMPS data file and input script (pile.data, in.pile) here");
