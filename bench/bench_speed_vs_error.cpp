@@ -5,7 +5,9 @@
 //   DEM 2D with dt = t_col/10, /20, /40 at k_n = 1e4, and dt = t_col/20 at k_n = 1e5;
 //   DEM 3D at dt = t_col/20;
 //   the continuum model (SPEC §10) calibrated from the DEM reference (its pooled c and
-//   mu, its ensemble-mean profile at t = 0 as the initial pile) on grids of 20-400 cells.
+//   mu, its ensemble-mean profile at t = 0 as the initial pile) on grids of 20-400 cells;
+//   and, in 2D, calibrated on the reference's whole seed-mean h(r, t) instead
+//   (core/ndt/calibrate.h, the estimator of pileflow run --calibrate-on profile).
 // Reference: 2D DEM at dt = t_col/40, k_n = 1e4 (the finest step at the default stiffness;
 // k_n = 1e5 is a different material model, not a refinement), over --reference-seeds
 // seeds; 3D block: its own dt = t_col/20 runs.
@@ -26,6 +28,7 @@
 // cost model uses; the machine is shared) and wall seconds.
 //
 //   build/bench_speed_vs_error [--seeds N] [--reference-seeds N] [--csv FILE] [--plot FILE.png] [--smoke]
+//                              [--reference-only]   (only the 2D reference and its continuum rows)
 //   build/bench_speed_vs_error --replot --csv FILE --plot FILE.png   (the plot of an existing table)
 #include <algorithm>
 #include <chrono>
@@ -44,6 +47,7 @@
 #include "core/analysis/simulation.h"
 #include "core/job/run.h"
 #include "core/job/spec.h"
+#include "core/ndt/calibrate.h"
 #include "core/ndt/from_spec.h"
 #include "core/ndt/solve.h"
 
@@ -219,6 +223,7 @@ struct Row {
   unsigned cells = 0;
   double ndt_dt_ms = nan;
   std::string initial;  // NDT: t0 (reference mean at t = 0) or settled
+  std::string calibration;  // NDT: points (pooled SPEC §8 fit) or profile (fit to the whole h(r, t))
   std::vector<RunRecord> runs;
   // results
   double h_l2_mean = nan, h_l2_run = nan, c = nan, mu = nan;
@@ -321,7 +326,7 @@ Row dem_row(const proto::JobSpec& scene, double dt_fraction, double kn, unsigned
 // The continuum model calibrated from the reference rows: pooled c and mu, and the
 // seed-mean profile at t = 0 (or the seed-mean settled profile) as the initial pile.
 Row ndt_row(const proto::JobSpec& scene, const PooledLaw& law, const ndt::SampledProfile& initial,
-            const std::string& initial_name, unsigned cells, double dt_ms) {
+            const std::string& initial_name, unsigned cells, double dt_ms, const std::string& calibration = "points") {
   proto::JobSpec spec = scene;
   spec.set_model(proto::MODEL_NDT);
   spec.set_ndt_c(law.c);
@@ -337,9 +342,10 @@ Row ndt_row(const proto::JobSpec& scene, const PooledLaw& law, const ndt::Sample
   row.cells = cells;
   row.ndt_dt_ms = dt_ms;
   row.initial = initial_name;
-  char label[80];
-  std::snprintf(label, sizeof label, "ndt %uD %u cells dt=%gms%s", scene.dimension(), cells, dt_ms,
-                initial_name == "t0" ? "" : " from settled");
+  row.calibration = calibration;
+  char label[96];
+  std::snprintf(label, sizeof label, "ndt %uD %u cells dt=%gms%s%s", scene.dimension(), cells, dt_ms,
+                initial_name == "t0" ? "" : " from settled", calibration == "profile" ? " profile-calibrated" : "");
   row.label = label;
   // Repeat short runs so the timing is not one clock tick.
   RunRecord best = run_ndt(problem, spec);
@@ -350,6 +356,43 @@ Row ndt_row(const proto::JobSpec& scene, const PooledLaw& law, const ndt::Sample
   best.grains = 0;
   row.runs.push_back(std::move(best));
   return row;
+}
+
+// The continuum model fitted to the reference's seed-mean h(r, t) (all frames and bins,
+// empty bins as h = 0, the measure the table's h L2 uses), from the pooled point fit.
+PooledLaw profile_law(const proto::JobSpec& scene, const Row& reference, const PooledLaw& start,
+                      const ndt::SampledProfile& initial, unsigned cells) {
+  analysis::ProfileSeries mean;
+  mean.grid = reference.runs.front().series.grid;
+  mean.t_s = reference.runs.front().series.t_s;
+  mean.h_mm = mean_field(pointers(reference.runs));
+  proto::JobSpec spec = scene;
+  spec.set_model(proto::MODEL_NDT);
+  spec.set_ndt_c(start.c);
+  spec.set_ndt_mu(start.mu);
+  spec.set_ndt_cells(cells);
+  spec.set_ndt_initial("job:reference");
+  job::validate(spec);
+  const ndt::Problem problem = ndt::problem_from_spec(spec, &initial);
+  ndt::ProfileFitOptions options;
+  options.empty_bins = ndt::ProfileFitOptions::EmptyBins::bare_floor;
+  const Stopwatch watch;
+  const ndt::ProfileFit fit = ndt::fit_profile(mean, problem, options);
+  const Timing t = watch.elapsed();
+  const ndt::ProfileFit points = ndt::profile_misfit(mean, problem, options);
+  std::printf("# profile fit (%u cells, %zu heights, %zu model runs, %.2f s CPU): c = %.4f +- %.4f, mu = %.4f +- %.4f, "
+              "correlation %.3f, misfit %.4f (point fit c = %.4f, mu = %.4f: %.4f); %s\n",
+              cells, fit.points, fit.solves, t.cpu_s, fit.c, fit.c_err, fit.mu, fit.mu_err, fit.correlation,
+              fit.relative_l2, start.c, start.mu, points.relative_l2, fit.ok ? "ok" : fit.note.c_str());
+  std::printf("# profile fit misfit by time (t s: relative L2):");
+  for (std::size_t k = 0; k < fit.by_time.size(); k += 5) std::printf(" %.2f: %.3f", fit.by_time[k].position, fit.by_time[k].relative_l2);
+  std::printf("\n# profile fit misfit by radius (r mm: relative L2):");
+  for (std::size_t i = 0; i < fit.by_radius.size(); i += 3) {
+    std::printf(" %.2f: %.3f", fit.by_radius[i].position, fit.by_radius[i].relative_l2);
+  }
+  std::printf("\n");
+  if (!fit.ok) return {};
+  return {fit.c, fit.mu, false};
 }
 
 ndt::SampledProfile mean_profile_at(const Row& reference, std::size_t frame) {
@@ -371,7 +414,7 @@ void write_csv(const std::string& path, const std::vector<Row>& rows) {
   std::ofstream out(path);
   out << "# bench_speed_vs_error: per-run means; errors relative, against the reference of the row's dimension\n";
   out << "label,model,dimension,dt_fraction,stiffness_kn,cells,ndt_dt_ms,initial,runs,grains,steps,settle_s,"
-         "cpu_s,wall_s,h_l2_mean,h_l2_run,c,mu,c_err_mean,mu_err_mean,c_err_run,mu_err_run\n";
+         "cpu_s,wall_s,h_l2_mean,h_l2_run,c,mu,c_err_mean,mu_err_mean,c_err_run,mu_err_run,calibration\n";
   for (const Row& r : rows) {
     out << r.label << ',' << r.model << ',' << r.dimension << ',' << csv_number(r.dt_fraction) << ','
         << csv_number(r.stiffness_kn) << ',' << (r.cells ? std::to_string(r.cells) : "") << ','
@@ -381,7 +424,7 @@ void write_csv(const std::string& path, const std::vector<Row>& rows) {
         << csv_number(r.mean_wall()) << ',' << csv_number(r.h_l2_mean) << ',' << csv_number(r.h_l2_run) << ','
         << csv_number(r.c) << ',' << csv_number(r.mu) << ',' << csv_number(r.c_err_mean) << ','
         << csv_number(r.mu_err_mean) << ',' << csv_number(r.c_err_run) << ',' << csv_number(r.mu_err_run)
-        << '\n';
+        << ',' << r.calibration << '\n';
   }
   if (!out) throw std::runtime_error("cannot write " + path);
 }
@@ -401,7 +444,8 @@ void write_plot(const std::string& png, const std::string& csv) {
      << "plot '" << csv << "' using (strcol(2) eq 'dem' && $3 == 2 ? $13 : 1/0):16 with points pt 7 ps 1.5 title 'DEM 2D: h(r,t), one run', \\\n"
      << "     '' using (strcol(2) eq 'dem' && $3 == 2 ? $13 : 1/0):21 with points pt 5 ps 1.2 title 'DEM 2D: c, one run', \\\n"
      << "     '' using (strcol(2) eq 'dem' && $3 == 2 ? $13 : 1/0):16:(sprintf('t_col/%d, kn %.0e', $4, $5)) with labels rotate by -35 left offset 0.6,-0.4 font ',8' notitle, \\\n"
-     << "     '' using (strcol(2) eq 'ndt' && $3 == 2 && strcol(8) eq 't0' && $7 == 5 ? $13 : 1/0):16 with linespoints pt 9 ps 1.3 title 'NDT 2D (20-400 cells): h(r,t)', \\\n"
+     << "     '' using (strcol(2) eq 'ndt' && $3 == 2 && strcol(8) eq 't0' && $7 == 5 && strcol(23) ne 'profile' ? $13 : 1/0):16 with linespoints pt 9 ps 1.3 title 'NDT 2D (20-400 cells): h(r,t)', \\\n"
+     << "     '' using (strcol(2) eq 'ndt' && $3 == 2 && strcol(23) eq 'profile' ? $13 : 1/0):16 with points pt 13 ps 1.5 title 'NDT 2D calibrated on h(r,t): h(r,t)', \\\n"
      << "     '' using (strcol(2) eq 'dem' && $3 == 3 ? $13 : 1/0):16 with points pt 6 ps 1.5 title 'DEM 3D: h(r,t), one run', \\\n"
      << "     '' using (strcol(2) eq 'ndt' && $3 == 3 && $7 == 5 ? $13 : 1/0):16 with linespoints pt 8 ps 1.3 title 'NDT 3D (20-400 cells): h(r,t)'\n";
   gp.close();
@@ -426,7 +470,7 @@ void print_table(const std::vector<Row>& rows) {
 int main(int argc, char** argv) try {
   unsigned seeds = 2, reference_seeds = 3;
   std::string csv_path = "speed_vs_error.csv", plot_path;
-  bool smoke = false, replot = false;
+  bool smoke = false, replot = false, reference_only = false;
   for (int i = 1; i < argc; ++i) {
     const std::string flag = argv[i];
     auto value = [&]() -> std::string {
@@ -445,9 +489,12 @@ int main(int argc, char** argv) try {
       smoke = true;
     } else if (flag == "--replot") {
       replot = true;
+    } else if (flag == "--reference-only") {
+      reference_only = true;
     } else {
       throw std::invalid_argument("unknown option " + flag +
-                                  " (use --seeds N, --reference-seeds N, --csv FILE, --plot FILE.png, --smoke, --replot)");
+                                  " (use --seeds N, --reference-seeds N, --csv FILE, --plot FILE.png, --smoke, --replot, "
+                                  "--reference-only)");
     }
   }
   if (replot) {
@@ -464,9 +511,11 @@ int main(int argc, char** argv) try {
   std::fprintf(stderr, "2D DEM (R = %g mm, %g s)\n", s2.disk_radius_mm(), s2.duration_s());
   rows.push_back(dem_row(s2, 40, 1e4, kReferenceFirstSeed, reference_seeds));
   const std::size_t ref2 = 0;
-  rows.push_back(dem_row(s2, 20, 1e4, 1, seeds));
-  rows.push_back(dem_row(s2, 10, 1e4, 1, seeds));
-  rows.push_back(dem_row(s2, 20, 1e5, 1, seeds));
+  if (!reference_only) {
+    rows.push_back(dem_row(s2, 20, 1e4, 1, seeds));
+    rows.push_back(dem_row(s2, 10, 1e4, 1, seeds));
+    rows.push_back(dem_row(s2, 20, 1e5, 1, seeds));
+  }
   const PooledLaw law2 = pooled_law(pointers(rows[ref2].runs), s2);
   std::fprintf(stderr, "2D reference pooled fit: c = %.4f, mu = %.4f%s\n", law2.c, law2.mu,
                law2.mu_fixed ? " (free fit failed: mu fixed to the repose slope)" : "");
@@ -474,12 +523,23 @@ int main(int argc, char** argv) try {
     const ndt::SampledProfile start2 = mean_profile_at(rows[ref2], 0);
     for (unsigned cells : {20u, 40u, 80u, 160u, 400u}) rows.push_back(ndt_row(s2, law2, start2, "t0", cells, 5.0));
     rows.push_back(ndt_row(s2, law2, start2, "t0", 160, 1.25));
+    for (unsigned cells : {40u, 80u}) {
+      const PooledLaw fitted = profile_law(s2, rows[ref2], law2, start2, cells);
+      if (usable(fitted)) rows.push_back(ndt_row(s2, fitted, start2, "t0", cells, 5.0, "profile"));
+    }
   } else {
     std::fprintf(stderr, "2D reference gave no usable c and mu: no continuum rows\n");
   }
 
   // 3D block: its own reference (dt = t_col/20).
   const proto::JobSpec s3 = scene_3d(smoke);
+  if (reference_only) {
+    for (Row& row : rows) compare(row, rows[ref2], s2);
+    print_table(rows);
+    write_csv(csv_path, rows);
+    std::printf("# table written to %s\n", csv_path.c_str());
+    return 0;
+  }
   std::fprintf(stderr, "3D DEM (R = %g mm, %g s)\n", s3.disk_radius_mm(), s3.duration_s());
   rows.push_back(dem_row(s3, 20, 1e4, kReferenceFirstSeed, reference_seeds > 2 ? 2 : reference_seeds));
   const std::size_t ref3 = rows.size() - 1;

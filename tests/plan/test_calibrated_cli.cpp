@@ -80,7 +80,7 @@ TEST_F(CalibratedRun, StartsFromTheSettledProfile) {
   write_summary("dem", R"({"c": 0.08, "mu": 0.42})");
   const fs::path out = dir_ / "out";
   const Ran r = shell(kBinary + " run --preset small-2d --set ndt_initial=job:source --calibrated-from " + source() +
-                      " --out " + out.string() + " --json");
+                      " --calibrate-on points --out " + out.string() + " --json");
   ASSERT_EQ(r.status, 0) << r.out;
   std::ifstream in(out / "profiles.csv");
   std::string line;
@@ -108,10 +108,12 @@ TEST_F(CalibratedRun, StartsFromTheSettledProfile) {
 
 TEST_F(CalibratedRun, RefusesWhatItCannotUse) {
   write_summary("dem", R"({"c": 0.08, "mu": 0.42})");
-  const Ran both = shell(kBinary + " run --preset small-2d --set ndt_c=0.1 --calibrated-from " + source());
+  const Ran both = shell(kBinary + " run --preset small-2d --set ndt_c=0.1 --calibrated-from " + source() +
+                         " --calibrate-on points");
   EXPECT_NE(both.status, 0);
   EXPECT_NE(both.out.find("do not --set them too"), std::string::npos) << both.out;
-  const Ran other_dimension = shell(kBinary + " run --preset small-3d --calibrated-from " + source());
+  const Ran other_dimension = shell(kBinary + " run --preset small-3d --calibrated-from " + source() +
+                                    " --calibrate-on points");
   EXPECT_NE(other_dimension.status, 0);
   EXPECT_NE(other_dimension.out.find("2D and this one 3D"), std::string::npos) << other_dimension.out;
   write_summary("ndt", R"({"c": 0.08, "mu": 0.42})");
@@ -119,9 +121,48 @@ TEST_F(CalibratedRun, RefusesWhatItCannotUse) {
   EXPECT_NE(not_dem.status, 0);
   EXPECT_NE(not_dem.out.find("come from a DEM job"), std::string::npos) << not_dem.out;
   write_summary("dem", R"({"c": null, "mu": null, "c_mu_fixed": null})");
-  const Ran no_fit = shell(kBinary + " run --preset small-2d --calibrated-from " + source());
+  const Ran no_fit = shell(kBinary + " run --preset small-2d --calibrated-from " + source() + " --calibrate-on points");
   EXPECT_NE(no_fit.status, 0);
   EXPECT_NE(no_fit.out.find("gave no c and mu"), std::string::npos) << no_fit.out;
+  // The profile estimator (the default) needs the job's profiles.csv.
+  const Ran no_profiles = shell(kBinary + " run --preset small-2d --calibrated-from " + source());
+  EXPECT_NE(no_profiles.status, 0);
+  EXPECT_NE(no_profiles.out.find("no profiles.csv"), std::string::npos) << no_profiles.out;
+  const Ran bad_estimator = shell(kBinary + " run --preset small-2d --calibrated-from " + source() + " --calibrate-on bulk");
+  EXPECT_NE(bad_estimator.status, 0);
+  EXPECT_NE(bad_estimator.out.find("allowed profile or points"), std::string::npos) << bad_estimator.out;
+  const Ran alone = shell(kBinary + " run --preset small-2d --calibrate-on points");
+  EXPECT_NE(alone.status, 0);
+  EXPECT_NE(alone.out.find("--calibrated-from"), std::string::npos) << alone.out;
+}
+
+// The profile estimator on a source whose h(r, t) the continuum model itself made with
+// c = 0.1, mu = 0.45 (the source's summary claims a DEM job with a point fit of c = 0.08,
+// mu = 0.42): the fit must give back the model's parameters, not the point fit's, and the
+// point fit must miss those profiles by more.
+TEST_F(CalibratedRun, FitsTheWholeProfile) {
+  const fs::path made = dir_ / "made";
+  const Ran model = shell(kBinary + " run --preset small-2d --set model=ndt --set ndt_c=0.1 --set ndt_mu=0.45 "
+                                    "--set ndt_cells=100 --out " + made.string() + " --json");
+  ASSERT_EQ(model.status, 0) << model.out;
+  fs::copy_file(made / "profiles.csv", dir_ / "source" / "profiles.csv", fs::copy_options::overwrite_existing);
+  write_summary("dem", R"({"c": 0.08, "mu": 0.42})");
+  const Ran r = shell(kBinary + " run --preset small-2d --set ndt_cells=100 --calibrated-from " + source() + " --json");
+  ASSERT_EQ(r.status, 0) << r.out;
+  const auto s = nlohmann::json::parse(r.out);
+  const auto& cal = s["calibrated_from"];
+  EXPECT_EQ(cal["estimator"], "profile");
+  EXPECT_EQ(cal["fit"], "profile");
+  EXPECT_NEAR(cal["c"].get<double>(), 0.1, 1e-4);
+  EXPECT_NEAR(cal["mu"].get<double>(), 0.45, 1e-4);
+  EXPECT_LT(cal["profile_relative_l2"].get<double>(), 1e-5);
+  EXPECT_GT(cal["points"]["profile_relative_l2"].get<double>(), 10.0 * cal["profile_relative_l2"].get<double>());
+  EXPECT_DOUBLE_EQ(s["repose_slope"].get<double>(), cal["mu"].get<double>());
+  EXPECT_FALSE(cal["misfit_by_radius"].empty());
+  EXPECT_FALSE(cal["misfit_by_time"].empty());
+  const Ran human = shell(kBinary + " run --preset small-2d --set ndt_cells=100 --calibrated-from " + source());
+  ASSERT_EQ(human.status, 0) << human.out;
+  EXPECT_NE(human.out.find("misfit of h(r, t)"), std::string::npos) << human.out;
 }
 
 TEST(PlanCli, PrintsTheChoiceOfTheModel) {
