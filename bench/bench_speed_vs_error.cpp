@@ -38,6 +38,7 @@
 #include <filesystem>
 #include <fstream>
 #include <iostream>
+#include <optional>
 #include <sstream>
 #include <string>
 #include <vector>
@@ -326,7 +327,8 @@ Row dem_row(const proto::JobSpec& scene, double dt_fraction, double kn, unsigned
 // The continuum model calibrated from the reference rows: pooled c and mu, and the
 // seed-mean profile at t = 0 (or the seed-mean settled profile) as the initial pile.
 Row ndt_row(const proto::JobSpec& scene, const PooledLaw& law, const ndt::SampledProfile& initial,
-            const std::string& initial_name, unsigned cells, double dt_ms, const std::string& calibration = "points") {
+            const std::string& initial_name, unsigned cells, double dt_ms, const std::string& calibration = "points",
+            const std::string& label_tail = "") {
   proto::JobSpec spec = scene;
   spec.set_model(proto::MODEL_NDT);
   spec.set_ndt_c(law.c);
@@ -343,9 +345,10 @@ Row ndt_row(const proto::JobSpec& scene, const PooledLaw& law, const ndt::Sample
   row.ndt_dt_ms = dt_ms;
   row.initial = initial_name;
   row.calibration = calibration;
-  char label[96];
-  std::snprintf(label, sizeof label, "ndt %uD %u cells dt=%gms%s%s", scene.dimension(), cells, dt_ms,
-                initial_name == "t0" ? "" : " from settled", calibration == "profile" ? " profile-calibrated" : "");
+  char label[160];
+  std::snprintf(label, sizeof label, "ndt %uD %u cells dt=%gms%s%s%s", scene.dimension(), cells, dt_ms,
+                initial_name == "t0" ? "" : " from settled", calibration == "profile" ? " profile-calibrated" : "",
+                label_tail.c_str());
   row.label = label;
   // Repeat short runs so the timing is not one clock tick.
   RunRecord best = run_ndt(problem, spec);
@@ -358,10 +361,17 @@ Row ndt_row(const proto::JobSpec& scene, const PooledLaw& law, const ndt::Sample
   return row;
 }
 
-// The continuum model fitted to the reference's seed-mean h(r, t) (all frames and bins,
-// empty bins as h = 0, the measure the table's h L2 uses), from the pooled point fit.
-PooledLaw profile_law(const proto::JobSpec& scene, const Row& reference, const PooledLaw& start,
-                      const ndt::SampledProfile& initial, unsigned cells) {
+// The continuum model fitted to the reference's seed-mean h(r, t) (all frames, empty bins
+// as h = 0, the measure the table's h L2 uses; bins within edge_mm of the disk edge left
+// out), from the pooled point fit. A fit that ends with mu at its upper bound is kept, and
+// says so in `bound`: that is the best the law does on these profiles.
+struct ProfileLaw {
+  PooledLaw law;
+  bool at_bound = false;
+};
+
+std::optional<ProfileLaw> profile_law(const proto::JobSpec& scene, const Row& reference, const PooledLaw& start,
+                                      const ndt::SampledProfile& initial, unsigned cells, double edge_mm) {
   analysis::ProfileSeries mean;
   mean.grid = reference.runs.front().series.grid;
   mean.t_s = reference.runs.front().series.t_s;
@@ -376,23 +386,27 @@ PooledLaw profile_law(const proto::JobSpec& scene, const Row& reference, const P
   const ndt::Problem problem = ndt::problem_from_spec(spec, &initial);
   ndt::ProfileFitOptions options;
   options.empty_bins = ndt::ProfileFitOptions::EmptyBins::bare_floor;
+  options.edge_exclusion_mm = edge_mm;
   const Stopwatch watch;
   const ndt::ProfileFit fit = ndt::fit_profile(mean, problem, options);
   const Timing t = watch.elapsed();
   const ndt::ProfileFit points = ndt::profile_misfit(mean, problem, options);
-  std::printf("# profile fit (%u cells, %zu heights, %zu model runs, %.2f s CPU): c = %.4f +- %.4f, mu = %.4f +- %.4f, "
-              "correlation %.3f, misfit %.4f (point fit c = %.4f, mu = %.4f: %.4f); %s\n",
-              cells, fit.points, fit.solves, t.cpu_s, fit.c, fit.c_err, fit.mu, fit.mu_err, fit.correlation,
+  std::printf("# profile fit (%u cells, outer %g mm left out, %zu heights, %zu model runs, %.2f s CPU): c = %.4f +- "
+              "%.4f, mu = %.4f +- %.4f, correlation %.3f, misfit %.4f (point fit c = %.4f, mu = %.4f: %.4f); %s\n",
+              cells, edge_mm, fit.points, fit.solves, t.cpu_s, fit.c, fit.c_err, fit.mu, fit.mu_err, fit.correlation,
               fit.relative_l2, start.c, start.mu, points.relative_l2, fit.ok ? "ok" : fit.note.c_str());
   std::printf("# profile fit misfit by time (t s: relative L2):");
-  for (std::size_t k = 0; k < fit.by_time.size(); k += 5) std::printf(" %.2f: %.3f", fit.by_time[k].position, fit.by_time[k].relative_l2);
+  for (std::size_t k = 0; k < fit.by_time.size(); k += 5) {
+    std::printf(" %.2f: %.3f", fit.by_time[k].position, fit.by_time[k].relative_l2);
+  }
   std::printf("\n# profile fit misfit by radius (r mm: relative L2):");
   for (std::size_t i = 0; i < fit.by_radius.size(); i += 3) {
     std::printf(" %.2f: %.3f", fit.by_radius[i].position, fit.by_radius[i].relative_l2);
   }
   std::printf("\n");
-  if (!fit.ok) return {};
-  return {fit.c, fit.mu, false};
+  const bool at_bound = fit.mu > options.mu_max * (1.0 - 1e-3);
+  if (!fit.ok && !at_bound) return std::nullopt;
+  return ProfileLaw{{fit.c, fit.mu, false}, at_bound};
 }
 
 ndt::SampledProfile mean_profile_at(const Row& reference, std::size_t frame) {
@@ -523,9 +537,13 @@ int main(int argc, char** argv) try {
     const ndt::SampledProfile start2 = mean_profile_at(rows[ref2], 0);
     for (unsigned cells : {20u, 40u, 80u, 160u, 400u}) rows.push_back(ndt_row(s2, law2, start2, "t0", cells, 5.0));
     rows.push_back(ndt_row(s2, law2, start2, "t0", 160, 1.25));
-    for (unsigned cells : {40u, 80u}) {
-      const PooledLaw fitted = profile_law(s2, rows[ref2], law2, start2, cells);
-      if (usable(fitted)) rows.push_back(ndt_row(s2, fitted, start2, "t0", cells, 5.0, "profile"));
+    for (double edge_mm : {0.0, 1.5}) {
+      if (const auto fitted = profile_law(s2, rows[ref2], law2, start2, 80, edge_mm)) {
+        char tail[96];
+        std::snprintf(tail, sizeof tail, "%s%s", edge_mm > 0 ? " (outer 1.5 mm left out of the fit)" : "",
+                      fitted->at_bound ? " (mu at its bound 2)" : "");
+        rows.push_back(ndt_row(s2, fitted->law, start2, "t0", 80, 5.0, "profile", tail));
+      }
     }
   } else {
     std::fprintf(stderr, "2D reference gave no usable c and mu: no continuum rows\n");

@@ -56,6 +56,7 @@ void fit_on_profiles(const std::map<std::string, std::string>& files, const std:
   const double start_mu = have_points ? out.points_mu : (repose_slope > 0.0 ? repose_slope : 0.45);
   ndt::ProfileFitOptions fit_options;
   fit_options.empty_bins = ndt::ProfileFitOptions::EmptyBins::bare_floor;  // a DEM bin with no grain
+  fit_options.edge_exclusion_mm = options.edge_exclusion_mm;
   const ndt::Problem start = problem_of(profiles.header, options.cells, start_c, start_mu);
   try {
     out.profile_fit = ndt::fit_profile(profiles.series, start, fit_options);

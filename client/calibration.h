@@ -25,13 +25,14 @@ CalibrationEstimator parse_estimator(const std::string& name);
 const char* to_string(CalibrationEstimator estimator);
 
 struct CalibrationOptions {
-  CalibrationEstimator estimator = CalibrationEstimator::profile;
+  CalibrationEstimator estimator = CalibrationEstimator::points;
   std::size_t cells = 400;  // the continuum model's cells in the profile fit (the run's ndt_cells)
+  double edge_exclusion_mm = 0.0;  // the profile fit leaves out bins this close to the disk edge
 };
 
 struct Calibration {
   std::string source;   // the directory, or "job <id>"
-  CalibrationEstimator estimator = CalibrationEstimator::profile;
+  CalibrationEstimator estimator = CalibrationEstimator::points;
   double c = 0.0;
   double mu = 0.0;
   // Which fit gave them: "profile" (the whole h(r, t)), "ndt_bulk" or "ndt_bulk_mu_fixed".
@@ -53,7 +54,8 @@ struct Calibration {
 // estimator takes the free fit (c, mu) when it converged, otherwise the mu-fixed fit with
 // mu = the repose slope, as SPEC §8 does for laboratory data. The profile estimator starts
 // from those (or c = 0.1, mu = the repose slope) and fits the model, run from the job's
-// profile at t = 0, to all its frames; empty bins count as bare floor (h = 0).
+// profile at t = 0, to all its frames; empty bins count as bare floor (h = 0), bins within
+// edge_exclusion_mm of the disk edge are left out.
 // Throws std::invalid_argument with a message naming the source when the job is not a
 // DEM job, gave no fit, lacks profiles.csv, or the profile fit failed (with its reason).
 Calibration calibration_from_files(const std::map<std::string, std::string>& files, const std::string& source,

@@ -41,7 +41,8 @@ struct RunArgs {
   int threads = 1;
   bool json = false;
   std::string calibrated_from;  // a DEM job's --out directory or daemon job id
-  std::string calibrate_on = "profile";
+  std::string calibrate_on = "points";
+  double calibrate_edge_mm = 0.0;
   std::string endpoint;
   std::string export_lammps_dir;
   std::string snapshot_format = "vtk";
@@ -216,6 +217,7 @@ int run_job_command(const RunArgs& args) {
     CalibrationOptions calibration_options;
     calibration_options.estimator = parse_estimator(args.calibrate_on);
     calibration_options.cells = spec.ndt_cells();
+    calibration_options.edge_exclusion_mm = args.calibrate_edge_mm;
     calibration = load_calibration(args.calibrated_from, connection, calibration_options);
     apply_calibration(*calibration, spec);
   }
@@ -307,8 +309,13 @@ const RegisterCommand kRun([](CLI::App& app, int& exit_code) {
                   "model=ndt with c and mu from a finished DEM job: its --out DIR, or a pileflowd job id "
                   "(with ndt_initial=job:..., that job's settled profile is the initial pile)");
   cmd->add_option("--calibrate-on", args->calibrate_on,
-                  "with --calibrated-from: profile (fit the model to the job's whole h(r, t)) or points (the job's "
-                  "fit of v_bar against slope)")
+                  "with --calibrated-from: points (the job's fit of v_bar against slope) or profile (fit the model "
+                  "to the job's whole h(r, t); docs/ndt.md compares them)")
+      ->capture_default_str()
+      ->needs(calibrated_from);
+  cmd->add_option("--calibrate-edge-mm", args->calibrate_edge_mm,
+                  "with --calibrate-on profile: leave the bins within this distance of the disk edge out of the fit")
+      ->check(CLI::NonNegativeNumber)
       ->capture_default_str()
       ->needs(calibrated_from);
   cmd->add_option("--endpoint", args->endpoint, "pileflowd endpoint for --calibrated-from ID");

@@ -114,10 +114,11 @@ Prepared prepare(const analysis::ProfileSeries& observed, const Problem& model, 
     throw std::invalid_argument("profile fit: needs at least 2 frames with times, got " +
                                 std::to_string(observed.h_mm.size()));
   }
-  if (!(model.law.c > 0.0) || !(model.law.mu > options.mu_min) || !(options.mu_min >= 0.0)) {
-    throw std::invalid_argument("profile fit: the start needs c > 0 and mu > mu_min >= 0, got c = " +
+  if (!(model.law.c > 0.0) || !(model.law.mu > options.mu_min) || !(model.law.mu < options.mu_max) ||
+      !(options.mu_min >= 0.0)) {
+    throw std::invalid_argument("profile fit: the start needs c > 0 and mu_min < mu < mu_max, mu_min >= 0, got c = " +
                                 number(model.law.c) + ", mu = " + number(model.law.mu) + ", mu_min = " +
-                                number(options.mu_min));
+                                number(options.mu_min) + ", mu_max = " + number(options.mu_max));
   }
   if (!(model.sample_rate_hz > 0.0)) throw std::invalid_argument("profile fit: sample rate must be positive");
   check_grid(observed.grid, model);
@@ -231,14 +232,15 @@ ProfileFit fit_profile(const analysis::ProfileSeries& observed, const Problem& m
     const Observation& o = points[static_cast<std::size_t>(x)];
     return frames->h_mm[o.model_frame][o.bin];
   };
-  const double mu_min = options.mu_min;
-  const analysis::ParameterMap to_model = [mu_min](const Eigen::VectorXd& internal) {
+  const double mu_min = options.mu_min, mu_max = options.mu_max;
+  const analysis::ParameterMap to_model = [mu_min, mu_max](const Eigen::VectorXd& internal) {
     Eigen::VectorXd p(2);
-    p << std::exp(internal[0]), mu_min + std::exp(internal[1]);
+    p << std::exp(internal[0]), mu_min + (mu_max - mu_min) / (1.0 + std::exp(-internal[1]));
     return p;
   };
+  const double share = (model.law.mu - mu_min) / (mu_max - mu_min);
   Eigen::VectorXd start(2);
-  start << std::log(model.law.c), std::log(model.law.mu - mu_min);
+  start << std::log(model.law.c), std::log(share / (1.0 - share));
   const analysis::CurveFit curve = analysis::fit_curve(predicted, to_model, start, curve_data);
 
   ProfileFit fit;
@@ -262,10 +264,16 @@ ProfileFit fit_profile(const analysis::ProfileSeries& observed, const Problem& m
   const std::string flow = "the pile changed by " + number(100.0 * fit.relative_change) +
                            " % (relative L2) over the run against a best misfit of " +
                            number(100.0 * fit.relative_l2) + " %";
-  if (!curve.converged) {
-    fit.note = "the least-squares fit did not converge" + at;
-  } else if (mu_min > 0.0 && fit.mu - mu_min < 1e-3 * mu_min) {
+  const double bound_margin = 1e-3 * (mu_max - mu_min);
+  if (fit.mu > mu_max - bound_margin) {
+    fit.note = "mu ran to its upper bound mu_max = " + number(mu_max) + at +
+               ": the profiles prefer a law without the divergence at s = mu, close to v_bar = K s with K = c v_vib / "
+               "mu^2 = " + number(fit.c * model.law.v_vib_mm_s / (fit.mu * fit.mu)) + " mm/s (misfit " +
+               number(100.0 * fit.relative_l2) + " %)";
+  } else if (mu_min > 0.0 && fit.mu < mu_min + bound_margin) {
     fit.note = "mu ran to its lower bound mu_min = " + number(mu_min) + at;
+  } else if (!curve.converged) {
+    fit.note = "the least-squares fit did not converge" + at;
   } else if (!(fit.c_err <= options.max_relative_error * fit.c) ||
              !(fit.mu_err <= options.max_relative_error * fit.mu)) {
     fit.note = "the profiles do not determine c and mu: c = " + number(fit.c) + " +- " + number(fit.c_err) +

@@ -9,8 +9,9 @@
 //     e_ki = sqrt(w_i) (h_model(r_i, t_k) - h_obs(r_i, t_k)),  w_i = 1 (planar) or r_i (axisymmetric),
 // the model run from h_obs(r, t_0) (SampledProfile rules: linear between samples, falling to
 // zero at the disk edge beyond the last one) on its own mesh and averaged onto the observed
-// bins (profile_transfer.h). Minimised over log c and log(mu - mu_min) by Levenberg–Marquardt
-// (analysis::fit_curve), so c > 0 and mu > mu_min throughout. Standard errors from the
+// bins (profile_transfer.h). Minimised by Levenberg–Marquardt (analysis::fit_curve) over
+// log c and u, mu = mu_min + (mu_max - mu_min) / (1 + exp(-u)), so c > 0 and mu stays
+// inside its bounds throughout. Standard errors from the
 // Jacobian at the optimum, (J^T J)^-1 sigma^2 with sigma^2 = sum e^2 / (n - 2): nominal only
 // when the residuals are independent, which model error (a law that misses a systematic
 // part of the relaxation) is not.
@@ -33,9 +34,14 @@ struct ProfileFitOptions {
   // model's edge is a cliff with a boundary layer a few cells wide (docs/ndt.md); a DEM pile's
   // edge is a grain-scale rim. Either way the last bins carry little volume.
   double edge_exclusion_mm = 0.0;
-  // mu is kept above this (0: only mu > 0). The law itself needs no bound: slopes above
-  // (1 - cap_margin) mu see its tangent continuation (transport_law.h).
+  // mu is kept inside (mu_min, mu_max). The law itself needs no lower bound: slopes above
+  // (1 - cap_margin) mu see its tangent continuation (transport_law.h). The upper bound
+  // stops a run towards mu -> infinity at fixed c v_vib / mu^2, the linear law v_bar = K s,
+  // which the NDT law approaches there: at mu = 2 its divergence factor 1/(1 - (s/mu)^2)
+  // stays below 1.1 up to s = 0.6, steeper than a pile's flank. A fit that ends at either
+  // bound is refused with a note saying which.
   double mu_min = 0.0;
+  double mu_max = 2.0;
   // The fit is refused (ok = false) when the relative standard error of c or mu exceeds
   // this: the profiles do not pin the parameter down.
   double max_relative_error = 1.0;

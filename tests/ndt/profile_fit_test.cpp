@@ -149,6 +149,18 @@ TEST(ProfileFit, ReportsMuAtItsBound) {
       << fit.note;
 }
 
+TEST(ProfileFit, ReportsALinearLawAsMuAtItsUpperBound) {
+  // mu = 50 on slopes below 0.45: the divergence factor is 1 + 1e-4, a linear law v_bar = K s.
+  Problem truth = small_pile(Geometry::planar);
+  truth.law.mu = 50.0;
+  truth.law.c = 0.1 * (50.0 / 0.45) * (50.0 / 0.45);  // the same K as c = 0.1 at mu = 0.45
+  truth.initial = Cone{0.95 * 0.45, truth.disk_radius_mm};
+  const Solution s = solve(truth);
+  const ProfileFit fit = fit_profile(observe(s.profiles, 0.25, 0.05, 5), small_pile(Geometry::planar));
+  EXPECT_FALSE(fit.ok);
+  EXPECT_NE(fit.note.find("upper bound"), std::string::npos) << fit.note;
+}
+
 void expect_refusal(const analysis::ProfileSeries& data, const Problem& model, const std::string& words) {
   try {
     fit_profile(data, model);

@@ -80,7 +80,7 @@ TEST_F(CalibratedRun, StartsFromTheSettledProfile) {
   write_summary("dem", R"({"c": 0.08, "mu": 0.42})");
   const fs::path out = dir_ / "out";
   const Ran r = shell(kBinary + " run --preset small-2d --set ndt_initial=job:source --calibrated-from " + source() +
-                      " --calibrate-on points --out " + out.string() + " --json");
+                      " --out " + out.string() + " --json");
   ASSERT_EQ(r.status, 0) << r.out;
   std::ifstream in(out / "profiles.csv");
   std::string line;
@@ -108,12 +108,10 @@ TEST_F(CalibratedRun, StartsFromTheSettledProfile) {
 
 TEST_F(CalibratedRun, RefusesWhatItCannotUse) {
   write_summary("dem", R"({"c": 0.08, "mu": 0.42})");
-  const Ran both = shell(kBinary + " run --preset small-2d --set ndt_c=0.1 --calibrated-from " + source() +
-                         " --calibrate-on points");
+  const Ran both = shell(kBinary + " run --preset small-2d --set ndt_c=0.1 --calibrated-from " + source());
   EXPECT_NE(both.status, 0);
   EXPECT_NE(both.out.find("do not --set them too"), std::string::npos) << both.out;
-  const Ran other_dimension = shell(kBinary + " run --preset small-3d --calibrated-from " + source() +
-                                    " --calibrate-on points");
+  const Ran other_dimension = shell(kBinary + " run --preset small-3d --calibrated-from " + source());
   EXPECT_NE(other_dimension.status, 0);
   EXPECT_NE(other_dimension.out.find("2D and this one 3D"), std::string::npos) << other_dimension.out;
   write_summary("ndt", R"({"c": 0.08, "mu": 0.42})");
@@ -121,11 +119,11 @@ TEST_F(CalibratedRun, RefusesWhatItCannotUse) {
   EXPECT_NE(not_dem.status, 0);
   EXPECT_NE(not_dem.out.find("come from a DEM job"), std::string::npos) << not_dem.out;
   write_summary("dem", R"({"c": null, "mu": null, "c_mu_fixed": null})");
-  const Ran no_fit = shell(kBinary + " run --preset small-2d --calibrated-from " + source() + " --calibrate-on points");
+  const Ran no_fit = shell(kBinary + " run --preset small-2d --calibrated-from " + source());
   EXPECT_NE(no_fit.status, 0);
   EXPECT_NE(no_fit.out.find("gave no c and mu"), std::string::npos) << no_fit.out;
-  // The profile estimator (the default) needs the job's profiles.csv.
-  const Ran no_profiles = shell(kBinary + " run --preset small-2d --calibrated-from " + source());
+  // The profile estimator needs the job's profiles.csv.
+  const Ran no_profiles = shell(kBinary + " run --preset small-2d --calibrated-from " + source() + " --calibrate-on profile");
   EXPECT_NE(no_profiles.status, 0);
   EXPECT_NE(no_profiles.out.find("no profiles.csv"), std::string::npos) << no_profiles.out;
   const Ran bad_estimator = shell(kBinary + " run --preset small-2d --calibrated-from " + source() + " --calibrate-on bulk");
@@ -147,22 +145,33 @@ TEST_F(CalibratedRun, FitsTheWholeProfile) {
   ASSERT_EQ(model.status, 0) << model.out;
   fs::copy_file(made / "profiles.csv", dir_ / "source" / "profiles.csv", fs::copy_options::overwrite_existing);
   write_summary("dem", R"({"c": 0.08, "mu": 0.42})");
-  const Ran r = shell(kBinary + " run --preset small-2d --set ndt_cells=100 --calibrated-from " + source() + " --json");
+  const Ran r = shell(kBinary + " run --preset small-2d --set ndt_cells=100 --calibrated-from " + source() +
+                      " --calibrate-on profile --json");
   ASSERT_EQ(r.status, 0) << r.out;
   const auto s = nlohmann::json::parse(r.out);
   const auto& cal = s["calibrated_from"];
   EXPECT_EQ(cal["estimator"], "profile");
   EXPECT_EQ(cal["fit"], "profile");
-  EXPECT_NEAR(cal["c"].get<double>(), 0.1, 1e-4);
-  EXPECT_NEAR(cal["mu"].get<double>(), 0.45, 1e-4);
-  EXPECT_LT(cal["profile_relative_l2"].get<double>(), 1e-5);
+  // Not exact: the fit restarts the model from the binned first frame, not from the cone
+  // (ProfileFit.RecoversExactParametersWithoutNoise measures that effect at a few 1e-4).
+  EXPECT_NEAR(cal["c"].get<double>(), 0.1, 2e-4);
+  EXPECT_NEAR(cal["mu"].get<double>(), 0.45, 9e-4);
+  EXPECT_LT(cal["profile_relative_l2"].get<double>(), 2e-3);
   EXPECT_GT(cal["points"]["profile_relative_l2"].get<double>(), 10.0 * cal["profile_relative_l2"].get<double>());
   EXPECT_DOUBLE_EQ(s["repose_slope"].get<double>(), cal["mu"].get<double>());
   EXPECT_FALSE(cal["misfit_by_radius"].empty());
   EXPECT_FALSE(cal["misfit_by_time"].empty());
-  const Ran human = shell(kBinary + " run --preset small-2d --set ndt_cells=100 --calibrated-from " + source());
+  const Ran human = shell(kBinary + " run --preset small-2d --set ndt_cells=100 --calibrated-from " + source() +
+                          " --calibrate-on profile --calibrate-edge-mm 1");
   ASSERT_EQ(human.status, 0) << human.out;
   EXPECT_NE(human.out.find("misfit of h(r, t)"), std::string::npos) << human.out;
+  EXPECT_NE(human.out.find("misfit by radius: 0.25 mm"), std::string::npos) << human.out;
+  // The default stays the point fit, which records which estimator it was.
+  const Ran points = shell(kBinary + " run --preset small-2d --set ndt_cells=100 --calibrated-from " + source() + " --json");
+  ASSERT_EQ(points.status, 0) << points.out;
+  const auto p = nlohmann::json::parse(points.out)["calibrated_from"];
+  EXPECT_EQ(p["estimator"], "points");
+  EXPECT_DOUBLE_EQ(p["c"].get<double>(), 0.08);
 }
 
 TEST(PlanCli, PrintsTheChoiceOfTheModel) {
