@@ -114,11 +114,9 @@ Prepared prepare(const analysis::ProfileSeries& observed, const Problem& model, 
     throw std::invalid_argument("profile fit: needs at least 2 frames with times, got " +
                                 std::to_string(observed.h_mm.size()));
   }
-  if (!(model.law.c > 0.0) || !(model.law.mu > options.mu_min) || !(model.law.mu < options.mu_max) ||
-      !(options.mu_min >= 0.0)) {
-    throw std::invalid_argument("profile fit: the start needs c > 0 and mu_min < mu < mu_max, mu_min >= 0, got c = " +
-                                number(model.law.c) + ", mu = " + number(model.law.mu) + ", mu_min = " +
-                                number(options.mu_min) + ", mu_max = " + number(options.mu_max));
+  if (!(model.law.c > 0.0) || !(model.law.mu > 0.0)) {
+    throw std::invalid_argument("profile fit: needs c > 0 and mu > 0, got c = " + number(model.law.c) +
+                                ", mu = " + number(model.law.mu));
   }
   if (!(model.sample_rate_hz > 0.0)) throw std::invalid_argument("profile fit: sample rate must be positive");
   check_grid(observed.grid, model);
@@ -215,6 +213,11 @@ void fill_misfits(const Prepared& data, const analysis::ProfileSeries& observed,
 
 ProfileFit fit_profile(const analysis::ProfileSeries& observed, const Problem& model,
                        const ProfileFitOptions& options) {
+  if (!(model.law.mu > options.mu_min) || !(model.law.mu < options.mu_max) || !(options.mu_min >= 0.0)) {
+    throw std::invalid_argument("profile fit: the start needs mu_min < mu < mu_max and mu_min >= 0, got mu = " +
+                                number(model.law.mu) + ", mu_min = " + number(options.mu_min) + ", mu_max = " +
+                                number(options.mu_max));
+  }
   const Prepared data = prepare(observed, model, options);
   const std::vector<Observation>& points = data.points;
   ModelRuns runs(data.problem);

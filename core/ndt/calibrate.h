@@ -1,7 +1,7 @@
 #pragma once
 // Calibration of the continuum model (SPEC §10) on a whole profile series h(r, t): the
-// (c, mu) that make the model, started from the series' first frame, reproduce every later
-// frame best in least squares. The other estimator, the SPEC §8 fit of v_bar against slope
+// (c, mu) that make the model, started from the series' first frame, reproduce all its
+// frames best in least squares. The other estimator, the SPEC §8 fit of v_bar against slope
 // at a few points, uses a small part of the same data; this one measures the model by
 // what it is used for, the profiles (docs/ndt.md, "Calibration on the whole profile").
 //
@@ -11,8 +11,7 @@
 // zero at the disk edge beyond the last one) on its own mesh and averaged onto the observed
 // bins (profile_transfer.h). Minimised by Levenberg–Marquardt (analysis::fit_curve) over
 // log c and u, mu = mu_min + (mu_max - mu_min) / (1 + exp(-u)), so c > 0 and mu stays
-// inside its bounds throughout. Standard errors from the
-// Jacobian at the optimum, (J^T J)^-1 sigma^2 with sigma^2 = sum e^2 / (n - 2): nominal only
+// inside its bounds throughout. Standard errors from the Jacobian at the optimum, (J^T J)^-1 sigma^2 with sigma^2 = sum e^2 / (n - 2): nominal only
 // when the residuals are independent, which model error (a law that misses a systematic
 // part of the relaxation) is not.
 #include <cstddef>
@@ -31,8 +30,8 @@ struct ProfileFitOptions {
   enum class EmptyBins { missing, bare_floor };
   EmptyBins empty_bins = EmptyBins::missing;
   // Bins whose centre lies within this distance of the disk edge are left out (0: none). The
-  // model's edge is a cliff with a boundary layer a few cells wide (docs/ndt.md); a DEM pile's
-  // edge is a grain-scale rim. Either way the last bins carry little volume.
+  // model's edge is a cliff with a boundary layer a few cells wide (docs/ndt.md); a DEM pile
+  // meets the edge still standing, so the bins nearest it are where the two differ most.
   double edge_exclusion_mm = 0.0;
   // mu is kept inside (mu_min, mu_max). The law itself needs no lower bound: slopes above
   // (1 - cap_margin) mu see its tangent continuation (transport_law.h). The upper bound
