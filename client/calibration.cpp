@@ -1,9 +1,10 @@
 #include "client/calibration.h"
 
 #include <cmath>
+#include <algorithm>
 #include <filesystem>
-#include <numbers>
 #include <fstream>
+#include <numbers>
 #include <sstream>
 #include <stdexcept>
 
@@ -53,14 +54,20 @@ void fit_on_profiles(const std::map<std::string, std::string>& files, const std:
   const analysis::LabProfiles profiles = read_profiles(text->second, source + "/profiles.csv");
   const bool have_points = !out.points_fit.empty();
   const double start_c = have_points ? out.points_c : 0.1;
-  const double start_mu = have_points ? out.points_mu : (repose_slope > 0.0 ? repose_slope : 0.45);
   ndt::ProfileFitOptions fit_options;
+  // The start must lie inside the fit's bounds on mu.
+  const double start_mu = std::min(have_points ? out.points_mu : (repose_slope > 0.0 ? repose_slope : 0.45),
+                                   0.9 * fit_options.mu_max);
   fit_options.empty_bins = ndt::ProfileFitOptions::EmptyBins::bare_floor;  // a DEM bin with no grain
   fit_options.edge_exclusion_mm = options.edge_exclusion_mm;
   const ndt::Problem start = problem_of(profiles.header, options.cells, start_c, start_mu);
   try {
     out.profile_fit = ndt::fit_profile(profiles.series, start, fit_options);
-    if (have_points) out.points_misfit = ndt::profile_misfit(profiles.series, start, fit_options);
+    if (have_points) {
+      ndt::Problem points = start;
+      points.law.mu = out.points_mu;
+      out.points_misfit = ndt::profile_misfit(profiles.series, points, fit_options);
+    }
   } catch (const std::invalid_argument& e) {
     throw std::invalid_argument("--calibrated-from " + source + ": " + e.what());
   }
