@@ -83,4 +83,7 @@ void print_run_summary(const nlohmann::json& summary);
 
 proto::JobInfo show_job(Connection& connection, std::int64_t id);
 
+// "a,b,,c" -> {"a", "b", "c"} (the --by lists).
+std::vector<std::string> split_commas(const std::string& text);
+
 }  // namespace pileflow::client

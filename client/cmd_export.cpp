@@ -1,8 +1,4 @@
 // pileflow export / plot: a job's stored files, and PNG plots of them (drawn by gnuplot).
-#include <fcntl.h>
-#include <spawn.h>
-#include <unistd.h>
-#include <sys/wait.h>
 
 #include <algorithm>
 #include <cmath>
@@ -13,72 +9,19 @@
 #include <map>
 #include <memory>
 #include <numbers>
+#include <optional>
 #include <sstream>
 
 #include "client/cmd_common.h"
 #include "client/command.h"
+#include "client/plotting.h"
 #include "client/snapshot_files.h"
+#include "client/study_plots.h"
+#include "client/study_table.h"
 #include "core/analysis/lab_file.h"
-
-extern char** environ;
 
 namespace pileflow::client {
 namespace {
-
-namespace fs = std::filesystem;
-
-// A CSV file as named columns of numbers (empty or non-numeric cells are NaN); lines
-// starting with '#' are comments.
-struct Csv {
-  std::vector<std::string> names;
-  std::vector<std::vector<double>> rows;
-
-  static Csv parse(const std::string& text) {
-    Csv csv;
-    std::stringstream in(text);
-    std::string line;
-    auto split = [](const std::string& l) {
-      std::vector<std::string> cells;
-      std::stringstream s(l);
-      std::string cell;
-      while (std::getline(s, cell, ',')) cells.push_back(cell);
-      if (!l.empty() && l.back() == ',') cells.emplace_back();
-      return cells;
-    };
-    while (std::getline(in, line)) {
-      if (line.empty() || line[0] == '#') continue;
-      if (csv.names.empty()) {
-        csv.names = split(line);
-        continue;
-      }
-      std::vector<double> row;
-      for (const auto& cell : split(line)) {
-        char* end = nullptr;
-        const double v = std::strtod(cell.c_str(), &end);
-        row.push_back(cell.empty() || *end != '\0' ? std::nan("") : v);
-      }
-      row.resize(csv.names.size(), std::nan(""));
-      csv.rows.push_back(std::move(row));
-    }
-    return csv;
-  }
-  int column(const std::string& name) const { return column({name}); }
-  // The first of these names that the file has.
-  int column(std::initializer_list<std::string> candidates) const {
-    for (const auto& name : candidates) {
-      for (std::size_t i = 0; i < names.size(); ++i) {
-        if (names[i] == name) return static_cast<int>(i);
-      }
-    }
-    throw std::runtime_error("the stored CSV has no column " + *candidates.begin());
-  }
-};
-
-std::string number(double v) {
-  char buffer[40];
-  std::snprintf(buffer, sizeof buffer, "%.10g", v);
-  return buffer;
-}
 
 fs::path write_files(const proto::Reply& reply, const fs::path& out) {
   fs::create_directories(out);
@@ -98,105 +41,6 @@ fs::path write_files(const proto::Reply& reply, const fs::path& out) {
     std::ofstream(out / "summary.json") << (parsed.is_discarded() ? summary : parsed.dump(2)) << "\n";
   }
   return out;
-}
-
-proto::Reply fetch_export(const CommonOptions& common, std::int64_t id, bool snapshots = false, bool lammps = false) {
-  Connection connection(common.resolved());
-  proto::Request request;
-  request.mutable_export_()->set_id(id);
-  request.mutable_export_()->set_snapshots(snapshots);
-  request.mutable_export_()->set_lammps(lammps);
-  auto reply = connection.call(request);
-  if (reply.jobs_size() != 1) throw std::runtime_error("pileflowd sent no job with the export");
-  return reply;
-}
-
-// gnuplot's own messages go to LOG beside the script, not to the terminal; a failure
-// quotes the end of it.
-void run_gnuplot(const fs::path& script) {
-  const std::string program = "gnuplot";
-  const std::string path = script.string();
-  const fs::path log = fs::path(script).replace_extension(".log");
-  std::vector<char*> argv = {const_cast<char*>(program.c_str()), const_cast<char*>(path.c_str()), nullptr};
-  posix_spawn_file_actions_t actions;
-  posix_spawn_file_actions_init(&actions);
-  posix_spawn_file_actions_addopen(&actions, STDOUT_FILENO, log.c_str(), O_WRONLY | O_CREAT | O_TRUNC, 0644);
-  posix_spawn_file_actions_adddup2(&actions, STDOUT_FILENO, STDERR_FILENO);
-  pid_t pid = 0;
-  const int spawned = posix_spawnp(&pid, program.c_str(), &actions, nullptr, argv.data(), environ);
-  posix_spawn_file_actions_destroy(&actions);
-  if (spawned != 0) throw std::runtime_error("cannot start gnuplot; install it (scripts/setup installs gnuplot-nox)");
-  int status = 0;
-  ::waitpid(pid, &status, 0);
-  if (!WIFEXITED(status) || WEXITSTATUS(status) != 0) {
-    std::ifstream in(log);
-    std::string text((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
-    if (text.size() > 800) text = "..." + text.substr(text.size() - 800);
-    throw std::runtime_error(
-        "gnuplot failed on " + path +
-        (WIFEXITED(status) && WEXITSTATUS(status) == 127 ? " (gnuplot not found; scripts/setup installs gnuplot-nox)"
-                                                         : ": " + text));
-  }
-}
-
-// Whitespace data files with blank-line separated blocks, one block per series; blocks
-// without a finite point are dropped (gnuplot would warn about them).
-class DataFile {
- public:
-  explicit DataFile(fs::path path) : path_(std::move(path)) {}
-  void point(std::initializer_list<double> values) {
-    for (double v : values) {
-      if (!std::isfinite(v)) return;
-    }
-    if (blocks_.empty()) next_block("");
-    std::string line;
-    for (double v : values) line += number(v) + " ";
-    blocks_.back().text += line + "\n";
-    ++blocks_.back().points;
-    ++points_;
-  }
-  void next_block(const std::string& title) { blocks_.push_back({title, "", 0}); }
-  std::size_t points() const { return points_; }
-  // Titles of the blocks that hold points, in index order of the saved file.
-  std::vector<std::string> titles() const {
-    std::vector<std::string> out;
-    for (const auto& b : blocks_) {
-      if (b.points > 0) out.push_back(b.title);
-    }
-    return out;
-  }
-  const fs::path& path() const { return path_; }
-  void save() const {
-    std::ofstream file(path_);
-    bool first = true;
-    for (const auto& b : blocks_) {
-      if (b.points == 0) continue;
-      file << (first ? "" : "\n\n") << b.text;
-      first = false;
-    }
-  }
-
- private:
-  struct Block {
-    std::string title, text;
-    std::size_t points;
-  };
-  fs::path path_;
-  std::vector<Block> blocks_;
-  std::size_t points_ = 0;
-};
-
-std::string quoted(const std::string& s) {
-  std::string out = "'";
-  for (char c : s) out += c == '\'' ? std::string("''") : std::string(1, c);
-  return out + "'";
-}
-
-// Numbers in titles and legends: four significant digits.
-std::string label(double v) {
-  char buffer[40];
-  std::snprintf(buffer, sizeof buffer, "%.4g", v);
-  return buffer;
 }
 
 // A time in a legend: as many decimals as the smallest gap between the times shown needs
@@ -220,11 +64,6 @@ double smallest_gap(const std::vector<double>& times) {
     if (d > 0 && (first || d < gap)) gap = d, first = false;
   }
   return gap;
-}
-
-std::string header(const fs::path& png, const std::string& title, const std::string& x, const std::string& y) {
-  return "set output " + quoted(png.string()) + "\nset title " + quoted(title) + "\nset xlabel " + quoted(x) +
-         "\nset ylabel " + quoted(y) + "\nset key below\n";
 }
 
 struct FitView {
@@ -496,7 +335,9 @@ struct ExportOptions {
   std::string out;
   bool table = false;
   bool include_poor_fits = false;
-  std::string by, value = "ndt_bulk.c", preset;
+  std::string by, value = "ndt_bulk.c", preset, mu;
+  std::optional<double> reference_slope;
+  unsigned dimension = 0;
   std::string snapshots;  // vtk or lammps
   std::string lammps_dir;
 };
@@ -575,6 +416,11 @@ void register_plot(CLI::App& app, int& exit_code) {
   command->add_option("--value", options->value, "with --table: the plotted value")->capture_default_str();
   command->add_option("--preset", options->preset, "with --table: only jobs built from this preset");
   command->add_flag("--include-poor-fits", options->include_poor_fits, "with --table: average fits with R² < 0 too");
+  command->add_option("--mu", options->mu,
+                      "with --table: the study table's value (pileflow table --mu): pooled, repose or a number; "
+                      "--value then is c, c0, a, v_bar_ref or mu_free, with both errors as error bars");
+  command->add_option("--reference-slope", options->reference_slope, "with --table --mu: where v_bar_ref is reported");
+  command->add_option("--dimension", options->dimension, "with --table: only jobs of this dimension (2 or 3)");
   add_common_options(*command, options->common);
   command->callback([options, &exit_code] {
     run_guarded(exit_code, [&] {
@@ -583,14 +429,25 @@ void register_plot(CLI::App& app, int& exit_code) {
       if (options->table) {
         if (options->by.empty()) throw std::invalid_argument("plot --table needs --by FIELD");
         Connection connection(options->common.resolved());
-        proto::Request request;
-        request.mutable_table()->add_by(options->by);
-        request.mutable_table()->set_preset(options->preset);
-        const auto table = table_with_choice(nlohmann::json::parse(connection.call(request).table_json()),
-                                             options->include_poor_fits);
-        const fs::path out = options->out.empty() ? fs::path("table") : fs::path(options->out);
-        fs::create_directories(out);
-        pngs = plot_table(table, options->value, out);
+        if (!options->mu.empty()) {
+          const std::string value = study_value_name(options->value);
+          const auto table = fetch_study_table(connection, {{options->by}, options->preset, options->mu,
+                                                            options->reference_slope, options->dimension});
+          const fs::path out = options->out.empty() ? fs::path("table") : fs::path(options->out);
+          fs::create_directories(out);
+          pngs = {plot_study_value(table, value, options->by, out).string()};
+        } else {
+          if (options->reference_slope) throw std::invalid_argument("--reference-slope needs --mu");
+          proto::Request request;
+          request.mutable_table()->add_by(options->by);
+          request.mutable_table()->set_preset(options->preset);
+          request.mutable_table()->set_dimension(options->dimension);
+          const auto table = table_with_choice(nlohmann::json::parse(connection.call(request).table_json()),
+                                               options->include_poor_fits);
+          const fs::path out = options->out.empty() ? fs::path("table") : fs::path(options->out);
+          fs::create_directories(out);
+          pngs = plot_table(table, options->value, out);
+        }
       } else {
         if (options->id <= 0) throw std::invalid_argument("plot needs a job ID, or --table --by FIELD");
         const auto reply = fetch_export(options->common, options->id);

@@ -4,11 +4,13 @@
 #include <iostream>
 #include <map>
 #include <memory>
+#include <optional>
 #include <sstream>
 #include <thread>
 
 #include "client/cmd_common.h"
 #include "client/command.h"
+#include "client/study_table.h"
 #include "client/spec_fields.h"
 #include "core/job/spec.h"
 
@@ -230,19 +232,11 @@ void register_events(CLI::App& app, int& exit_code) {
 
 struct TableOptions {
   CommonOptions common;
-  std::string by, preset;
+  std::string by, preset, mu;
+  std::optional<double> reference_slope;
+  unsigned dimension = 0;
   bool include_poor_fits = false;
 };
-
-std::vector<std::string> split_commas(const std::string& text) {
-  std::vector<std::string> items;
-  std::stringstream in(text);
-  std::string item;
-  while (std::getline(in, item, ',')) {
-    if (!item.empty()) items.push_back(item);
-  }
-  return items;
-}
 
 std::size_t display_width(const std::string& s) {
   std::size_t n = 0;
@@ -373,14 +367,35 @@ void register_table(CLI::App& app, int& exit_code) {
   command->add_option("--preset", options->preset, "only jobs built from this preset");
   command->add_flag("--include-poor-fits", options->include_poor_fits,
                     "average fits with R² < 0 too (left out by default)");
+  command->add_option("--mu", options->mu,
+                      "the study table: each group's points fitted together with mu = pooled (one free fit shared "
+                      "by all groups), repose (the group's mean repose slope) or a number in (0, 2); each value "
+                      "with its fit error and a bootstrap over the group's jobs");
+  command->add_option("--reference-slope", options->reference_slope,
+                      "with --mu: the slope at which v_bar_ref is reported (default 0.2)");
+  command->add_option("--dimension", options->dimension, "only jobs of this dimension (2 or 3)");
   add_common_options(*command, options->common);
-  command->footer(table_legend());
+  command->footer(table_legend() + "With --mu:\n" + study_legend());
   command->callback([options, &exit_code] {
     run_guarded(exit_code, [&] {
       Connection connection(options->common.resolved());
+      if (!options->mu.empty() || options->reference_slope) {
+        if (options->mu.empty()) throw std::invalid_argument("--reference-slope needs --mu pooled|repose|VALUE");
+        if (options->include_poor_fits) throw std::invalid_argument("--include-poor-fits is for the table without --mu");
+        const auto table = fetch_study_table(
+            connection, {split_commas(options->by), options->preset, options->mu, options->reference_slope,
+                         options->dimension});
+        if (options->common.json) {
+          std::cout << table.dump() << "\n";
+        } else {
+          print_study_table(table);
+        }
+        return kExitOk;
+      }
       proto::Request request;
       for (const auto& field : split_commas(options->by)) request.mutable_table()->add_by(field);
       request.mutable_table()->set_preset(options->preset);
+      request.mutable_table()->set_dimension(options->dimension);
       const auto table = table_with_choice(nlohmann::json::parse(connection.call(request).table_json()),
                                            options->include_poor_fits);
       if (options->common.json) {

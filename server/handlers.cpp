@@ -6,6 +6,7 @@
 #include "core/job/spec.h"
 #include "server/protocol.h"
 #include "server/request_error.h"
+#include "server/study_table.h"
 #include "server/table.h"
 
 namespace pileflow::server {
@@ -99,7 +100,28 @@ void events(HandlerContext& context, const proto::EventsRequest& request, proto:
 
 void table(HandlerContext& context, const proto::TableRequest& request, proto::Reply& reply) {
   const std::vector<std::string> by(request.by().begin(), request.by().end());
-  reply.set_table_json(fit_table(context.store.fit_rows(request.preset()), by).dump());
+  if (request.dimension() != 0 && request.dimension() != 2 && request.dimension() != 3) {
+    throw RequestError(proto::BAD_REQUEST,
+                       "table --dimension " + std::to_string(request.dimension()) + ": allowed 2 or 3");
+  }
+  auto rows = context.store.fit_rows(request.preset());
+  if (request.dimension() != 0) {
+    std::erase_if(rows, [&](const auto& row) { return row->spec.dimension() != request.dimension(); });
+  }
+  if (request.mu().empty()) {
+    if (request.has_reference_slope()) {
+      throw RequestError(proto::BAD_REQUEST, "table --reference-slope needs --mu pooled|repose|VALUE");
+    }
+    reply.set_table_json(fit_table(rows, by).dump());
+    return;
+  }
+  StudyQuery query;
+  query.mu = request.mu();
+  if (request.has_reference_slope()) query.reference_slope = request.reference_slope();
+  query.preset = request.preset();
+  std::vector<std::int64_t> ids;
+  for (const auto& row : rows) ids.push_back(row->job_id);
+  reply.set_table_json(study_table_json(rows, by, context.store.measurements(ids), query).dump());
 }
 
 void export_files(HandlerContext& context, const proto::ExportRequest& request, proto::Reply& reply) {

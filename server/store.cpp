@@ -495,6 +495,27 @@ void Store::load_fit_rows_locked(const std::vector<std::int64_t>& missing) {
   keep();
 }
 
+std::map<std::int64_t, std::vector<analysis::MeasurementRow>> Store::measurements(
+    const std::vector<std::int64_t>& job_ids) {
+  std::lock_guard lock(mutex_);
+  auto select = db_.prepare(
+      "SELECT t_s, r_mm, h_mm, slope, q_mm2_s, v_bar_mm_s, v_t0_mm_s, h_s_mm FROM measurements "
+      "WHERE job_id = ? ORDER BY rowid");
+  std::map<std::int64_t, std::vector<analysis::MeasurementRow>> out;
+  for (const std::int64_t id : job_ids) {
+    select.reset();
+    select.bind(1, id);
+    auto cell = [&](int column) { return select.column_is_null(column) ? analysis::not_available : select.column_double(column); };
+    while (select.step()) {
+      analysis::MeasurementRow row;
+      row.t_s = cell(0), row.r_mm = cell(1), row.h_mm = cell(2), row.slope = cell(3), row.q_mm2_s = cell(4);
+      row.v_bar_mm_s = cell(5), row.v_t0_mm_s = cell(6), row.h_s_mm = cell(7);
+      out[id].push_back(row);
+    }
+  }
+  return out;
+}
+
 std::string Store::integrity_check() {
   std::lock_guard lock(mutex_);
   auto check = db_.prepare("PRAGMA integrity_check");

@@ -12,6 +12,7 @@
 #include <string>
 #include <vector>
 
+#include "core/analysis/measurements.h"
 #include "core/job/run.h"
 #include "pileflow.pb.h"
 #include "server/sqlite.h"
@@ -97,6 +98,10 @@ class Store {
   std::map<std::string, std::string> files(std::int64_t id);
   // Succeeded jobs with their fits; preset empty: all.
   std::vector<std::shared_ptr<const FitRow>> fit_rows(const std::string& preset);
+
+  // The typed measurement rows of these jobs (SPEC §7), in stored order; NULL reads as NaN.
+  // A job with none is absent from the map.
+  std::map<std::int64_t, std::vector<analysis::MeasurementRow>> measurements(const std::vector<std::int64_t>& job_ids);
 
   // "ok" or SQLite's list of problems.
   std::string integrity_check();

@@ -47,20 +47,24 @@ std::vector<MeasurementRow> measure_transport(const ProfileSeries& series, const
   return rows;
 }
 
-FitSet fit_measurements(std::vector<MeasurementRow>& rows, const FitOptions& options) {
-  std::vector<TransportPoint> bulk, surface;
-  std::vector<LayerPoint> layer;
+FitPoints fit_points(const std::vector<MeasurementRow>& rows) {
+  FitPoints points;
   std::vector<double> radii;  // one group per analysis radius for the c0 error (fit_ndt_surface)
   for (const auto& row : rows) {
     auto at = std::find_if(radii.begin(), radii.end(), [&](double r) { return std::abs(r - row.r_mm) < 1e-9; });
     if (at == radii.end()) at = radii.insert(radii.end(), row.r_mm);
     const int group = std::isfinite(row.r_mm) ? static_cast<int>(at - radii.begin()) : -1;
-    bulk.push_back({row.slope, row.h_mm, row.v_bar_mm_s});
-    bulk.back().slope_window_lowest_h_mm = row.slope_window_lowest_h_mm;
-    surface.push_back({row.slope, row.h_mm, row.v_t0_mm_s, row.v_t0_err_mm_s, row.v_t0_refusal, group,
-                       row.slope_window_lowest_h_mm});
-    layer.push_back({row.slope, row.h_mm, row.h_s_mm});
+    points.bulk.push_back({row.slope, row.h_mm, row.v_bar_mm_s});
+    points.bulk.back().slope_window_lowest_h_mm = row.slope_window_lowest_h_mm;
+    points.surface.push_back({row.slope, row.h_mm, row.v_t0_mm_s, row.v_t0_err_mm_s, row.v_t0_refusal, group,
+                              row.slope_window_lowest_h_mm});
+    points.layer.push_back({row.slope, row.h_mm, row.h_s_mm});
   }
+  return points;
+}
+
+FitSet fit_measurements(std::vector<MeasurementRow>& rows, const FitOptions& options) {
+  const auto [bulk, surface, layer] = fit_points(rows);
   NdtFitOptions ndt;
   ndt.v_vib_mm_s = options.v_vib_mm_s;
   ndt.min_h_mm = options.min_h_mm;

@@ -5,6 +5,7 @@
 #include <vector>
 
 #include "core/analysis/fit_result.h"
+#include "core/analysis/fits.h"
 #include "core/analysis/frame.h"
 
 namespace pileflow::analysis {
@@ -40,6 +41,15 @@ std::vector<double> measurement_times(double t_first_s, double t_last_s, double 
 std::vector<MeasurementRow> measure_transport(const ProfileSeries& series, const std::vector<double>& times_s,
                                               const std::vector<double>& radii_mm,
                                               double slope_half_window_mm, double flux_window_s);
+
+// The points the fits of SPEC §8 take from the rows, one per row in row order: v_bar and
+// v_t0 against the slope (v_t0 grouped by analysis radius for its error) and h_s / h. The
+// per-job fits and the study's tables across jobs (study.h) both build them here.
+struct FitPoints {
+  std::vector<TransportPoint> bulk, surface;
+  std::vector<LayerPoint> layer;
+};
+FitPoints fit_points(const std::vector<MeasurementRow>& rows);
 
 struct FitSet {
   FitResult ndt_bulk;           // c, mu free

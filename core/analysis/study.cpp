@@ -6,6 +6,7 @@
 
 #include <Eigen/Dense>
 
+#include "core/analysis/number_text.h"
 #include "core/analysis/replicates.h"
 
 namespace pileflow::analysis {
@@ -152,7 +153,7 @@ StudyTable point_estimates(const std::vector<StudyGroup>& groups, const StudyOpt
           const bool all_steep = !bulk[g].empty() && std::all_of(bulk[g].begin(), bulk[g].end(), [&](const auto& p) {
             return !admitted(p, options.min_h_mm) || p.slope >= row.mu;
           });
-          append_note(row.note, all_steep ? "c: every point has s >= mu = " + std::to_string(row.mu)
+          append_note(row.note, all_steep ? "c: no admissible point, every point has s >= mu = " + number_text(row.mu)
                                           : "c: " + fixed.note);
         }
       }
