@@ -12,7 +12,8 @@
 #include "client/plotting.h"
 #include "client/study_plots.h"
 #include "client/study_table.h"
-#include "core/job/dem_job.h"
+#include "core/analysis/fits.h"
+#include "core/job/outputs.h"
 
 namespace pileflow::client {
 namespace {
@@ -27,6 +28,7 @@ struct ReportOptions {
 struct JobData {
   std::int64_t id = 0;
   double v_vib_mm_s = std::nan("");
+  double min_h_mm = 0.0;  // the job's own fits refuse thinner points (2 grain diameters)
   Csv measurements;
   std::optional<Csv> velocity_profiles;
 };
@@ -55,14 +57,28 @@ double at(const std::vector<double>& row, int column) { return row[static_cast<s
 // The law per unit c v_vib, s/(mu² - s²), as gnuplot text.
 std::string shape(double mu) { return "x/(" + number(mu) + "**2-x**2)"; }
 
+// Whether the fits admit this row's velocity (analysis::refusal_of, as the job's own fits
+// and the table do; s >= mu is left to the curve).
+bool admitted(const JobData& job, const std::vector<double>& row, const char* velocity) {
+  const Csv& m = job.measurements;
+  analysis::TransportPoint p;
+  p.slope = at(row, m.column("slope"));
+  p.h_mm = at(row, m.column("h_mm"));
+  p.velocity_mm_s = at(row, m.column(velocity));
+  if (m.has("slope_window_lowest_h_mm")) p.slope_window_lowest_h_mm = at(row, m.column("slope_window_lowest_h_mm"));
+  return !analysis::refusal_of(p, job.min_h_mm, std::nan(""));
+}
+
 // Points of every condition against the slope, y = f(row, condition) per measurement
 // row, with a curve per condition: one PNG; skipped (with why) when there are no points.
+// With `velocity` named, rows the fits refuse for it are drawn apart, in grey.
 void slope_figure(const std::vector<Condition>& conditions, const fs::path& out, Report& report,
-                  const Figure& figure, const std::string& y_label,
+                  const Figure& figure, const std::string& y_label, const char* velocity,
                   const std::function<double(const JobData&, const std::vector<double>&, const Condition&)>& y,
                   const std::function<std::string(const Condition&)>& curve) {
   DataFile data(out / (fs::path(figure.file).stem().string() + ".dat"));
-  double s_max = 0, mu_min = 2;
+  DataFile refused(out / (fs::path(figure.file).stem().string() + "_refused.dat"));
+  double s_max = 0, mu_min = 2, y_max = 0;
   for (const auto& condition : conditions) {
     data.next_block(condition.title);
     const double mu = condition.value("mu");
@@ -74,11 +90,17 @@ void slope_figure(const std::vector<Condition>& conditions, const fs::path& out,
         if (!(s > 0)) continue;
         const double value = y(job, row, condition);
         if (!std::isfinite(value)) continue;
-        data.point({s, value});
         s_max = std::max(s_max, s);
+        if (velocity != nullptr && !admitted(job, row, velocity)) {
+          refused.point({s, value});
+        } else {
+          data.point({s, value});
+          y_max = std::max(y_max, value);
+        }
       }
     }
   }
+  if (refused.points() > 0) refused.save();
   if (data.points() == 0) {
     report.skipped.emplace_back(figure.file, "no job has a finite point for it");
     return;
@@ -87,12 +109,18 @@ void slope_figure(const std::vector<Condition>& conditions, const fs::path& out,
   const double x_max = std::min(0.98 * mu_min, 1.25 * s_max);
   std::string script = "set terminal pngcairo noenhanced size 1000,700\nset grid\n";
   script += header(out / figure.file, figure.title, "slope |grad h|", y_label);
-  script += "set xrange [0:" + number(x_max) + "]\nset yrange [0:*]\nset key outside right top vertical\nplot ";
+  // y up to a fifth above the admitted points; refused ones beyond that are cut off.
+  script += "set xrange [0:" + number(x_max) + "]\nset yrange [0:" + (y_max > 0 ? number(1.2 * y_max) : "*") +
+            "]\nplot ";
   const auto titles = data.titles();
   std::vector<std::string> curves;
   for (std::size_t i = 0; i < titles.size(); ++i) {
     curves.push_back(quoted(data.path().string()) + " index " + std::to_string(i) + " using 1:2 with points pt 7 ps 0.6 lc " +
                      std::to_string(i + 1) + " title " + quoted(titles[i]));
+  }
+  if (refused.points() > 0) {
+    curves.push_back(quoted(refused.path().string()) + " using 1:2 with points pt 6 ps 0.6 lc rgb 'grey' title " +
+                     quoted("refused by the fits (" + std::to_string(refused.points()) + ": thin pile or slope window)"));
   }
   for (std::size_t c = 0; c < conditions.size(); ++c) {
     const std::string text = curve(conditions[c]);
@@ -150,8 +178,7 @@ void profile_figure(const std::vector<Condition>& conditions, const fs::path& ou
                 "\nplot " + quoted(data.path().string()) + " index " + std::to_string(block++) +
                 " using 1:2 with points pt 7 title 'measured', " + number(at(chosen, v_t0)) + "*exp(-x/" +
                 number(at(chosen, h_s)) + ") with lines lw 2 title " +
-                quoted("v_t0 exp(-z/h_s): v_t0 = " + label(at(chosen, v_t0)) + " mm/s, h_s = " + label(at(chosen, h_s)) +
-                       " mm") +
+                quoted("fit: v_t0 " + label(at(chosen, v_t0)) + " mm/s, h_s " + label(at(chosen, h_s)) + " mm") +
                 "\n";
       ++count;
       break;
@@ -163,10 +190,10 @@ void profile_figure(const std::vector<Condition>& conditions, const fs::path& ou
   }
   data.save();
   const std::size_t columns = std::min<std::size_t>(count, 3), lines = (count + columns - 1) / columns;
-  std::string script = "set terminal pngcairo noenhanced size " + std::to_string(420 * columns) + "," +
+  std::string script = "set terminal pngcairo noenhanced size " + std::to_string(560 * columns) + "," +
                        std::to_string(340 * lines + 60) + "\nset grid\nset output " + quoted((out / file).string()) +
                        "\nset xlabel 'depth below the surface (mm)'\nset ylabel 'outward velocity (mm/s)'\n"
-                       "set key top right\nset multiplot layout " + std::to_string(lines) + "," +
+                       "set key top right font ',9'\nset multiplot layout " + std::to_string(lines) + "," +
                        std::to_string(columns) + " title 'velocity profiles with their exponential fits'\n" + panels +
                        "unset multiplot\n";
   const fs::path script_path = out / "velocity_profiles.gp";
@@ -174,7 +201,7 @@ void profile_figure(const std::vector<Condition>& conditions, const fs::path& ou
   run_gnuplot(script_path);
   report.figures.push_back({file, "Velocity profiles",
                             "One profile per condition (its first job with one, the middle of its fitted rows), with "
-                            "the fit v(z) = v_t0 exp(-z/h_s) stored in its measurements."});
+                            "the fit v(z) = v_t0 exp(-z/h_s) stored in its measurements (z: depth below the surface)."});
 }
 
 // The study-table figures (plot_study_value); a value no group has is skipped.
@@ -214,7 +241,9 @@ int write_report(const ReportOptions& options) {
       const auto reply = fetch_export(options.common, id.get<std::int64_t>());
       JobData job;
       job.id = id.get<std::int64_t>();
-      job.v_vib_mm_s = job::v_vib_mm_s(reply.jobs(0).spec());
+      const auto settings = job::analysis_options(reply.jobs(0).spec(), reply.jobs(0).result().repose_slope());
+      job.v_vib_mm_s = settings.v_vib_mm_s;
+      job.min_h_mm = settings.min_h_grains * settings.grain_d_mm;
       const auto& files = reply.files();
       if (auto m = files.find("measurements.csv"); m != files.end()) job.measurements = Csv::parse(m->second);
       if (job.measurements.names.empty()) continue;  // nothing to draw (the table's note says so)
@@ -230,7 +259,7 @@ int write_report(const ReportOptions& options) {
                {"v_bar_vs_slope.png", "v_bar / v_vib against slope, every condition, with its fit c s/(mu² - s²)",
                 "Each job's depth-averaged velocity scaled by its v_vib = A 2 pi f; the lines are the NDT law with "
                 "each condition's c and the table's mu."},
-               "v_bar / v_vib",
+               "v_bar / v_vib", "v_bar_mm_s",
                [&](const JobData& job, const std::vector<double>& row, const Condition&) {
                  return at(row, column(job, "v_bar_mm_s")) / job.v_vib_mm_s;
                },
@@ -242,7 +271,7 @@ int write_report(const ReportOptions& options) {
                {"collapse.png", "v_bar / (c v_vib) against slope: the collapse onto s/(mu² - s²)",
                 "The same points divided by their condition's c as well: with one mu for all conditions they fall on "
                 "one curve, s/(mu² - s²)."},
-               "v_bar / (c v_vib)",
+               "v_bar / (c v_vib)", "v_bar_mm_s",
                [&](const JobData& job, const std::vector<double>& row, const Condition& condition) {
                  return at(row, column(job, "v_bar_mm_s")) / (condition.value("c") * job.v_vib_mm_s);
                },
@@ -254,7 +283,7 @@ int write_report(const ReportOptions& options) {
   slope_figure(conditions, out, report,
                {"v_t0_vs_slope.png", "v_t0 / v_vib against slope, with c_0 s/(mu² - s²)",
                 "The surface velocity of the exponential fits, scaled by v_vib, and each condition's c_0 law."},
-               "v_t0 / v_vib",
+               "v_t0 / v_vib", "v_t0_mm_s",
                [&](const JobData& job, const std::vector<double>& row, const Condition&) {
                  return at(row, column(job, "v_t0_mm_s")) / job.v_vib_mm_s;
                },
@@ -265,7 +294,7 @@ int write_report(const ReportOptions& options) {
   slope_figure(conditions, out, report,
                {"h_s_over_h_vs_slope.png", "h_s / h against slope, with a s",
                 "The fluidised layer's share of the pile and each condition's fit h_s/h = a s."},
-               "h_s / h",
+               "h_s / h", nullptr,
                [&](const JobData& job, const std::vector<double>& row, const Condition&) {
                  return at(row, column(job, "h_s_mm")) / at(row, column(job, "h_mm"));
                },

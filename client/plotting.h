@@ -1,6 +1,7 @@
 #pragma once
 // What the plotting commands share (plot, plot --table, report): stored CSV files read as
 // named columns, gnuplot data files and scripts, and running gnuplot.
+#include <algorithm>
 #include <cmath>
 #include <filesystem>
 #include <fstream>
@@ -51,6 +52,7 @@ struct Csv {
     return csv;
   }
   int column(const std::string& name) const { return column({name}); }
+  bool has(const std::string& name) const { return std::find(names.begin(), names.end(), name) != names.end(); }
   // The first of these names that the file has.
   int column(std::initializer_list<std::string> candidates) const {
     for (const auto& name : candidates) {

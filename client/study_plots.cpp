@@ -1,6 +1,7 @@
 #include "client/study_plots.h"
 
 #include <algorithm>
+#include <cstdlib>
 #include <map>
 
 #include "client/study_table.h"
@@ -86,7 +87,7 @@ fs::path plot_study_value(const nlohmann::json& table, const std::string& value,
                        "set offsets graph 0.08, graph 0.08, graph 0.1, graph 0.1\n";
   if (!numeric) {
     std::string tics;
-    for (std::size_t i = 0; i < names.size(); ++i) tics += (i ? ", " : "") + quoted(names[i]) + " " + std::to_string(i);
+    for (std::size_t i = 0; i < names.size(); ++i) tics += (i ? ", " : "") + client::quoted(names[i]) + " " + std::to_string(i);
     script += "set xtics (" + tics + ")\n";
   }
   script += header(png, value + " against " + field + " (mu " + table["mu_mode"].get<std::string>() +

@@ -61,15 +61,22 @@ std::vector<std::vector<std::string>> cells_of(const nlohmann::json& table, int 
 
 std::vector<std::string> notes_of(const nlohmann::json& table) {
   std::vector<std::string> notes;
-  if (table.contains("note") && !table["note"].get<std::string>().empty()) notes.push_back(table["note"]);
+  if (table.contains("note") && !table["note"].get<std::string>().empty()) notes.push_back(table["note"].get<std::string>());
   for (const auto& row : table["rows"]) {
     const std::string note = row["note"];
     if (note.empty()) continue;
-    std::string key;
+    std::string line;
     for (const auto& field : table["by"]) {
-      key += (key.empty() ? "" : " ") + field.get<std::string>() + "=" + row["key"][field.get<std::string>()].get<std::string>();
+      const std::string name = field.get<std::string>();
+      if (!line.empty()) line += ' ';
+      line += name;
+      line += '=';
+      line += row["key"][name].get<std::string>();
     }
-    notes.push_back((key.empty() ? "all" : key) + ": " + note);
+    if (line.empty()) line = "all";
+    line += ": ";
+    line += note;
+    notes.push_back(line);
   }
   return notes;
 }

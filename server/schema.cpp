@@ -104,6 +104,13 @@ CREATE TABLE submit_requests (
 );
 CREATE INDEX submit_requests_by_age ON submit_requests(created_unix);
 )sql",
+    // 3 -> 4: the two measurement columns the fits' admission and weights need (the lowest
+    // h in each slope window, v_t0's error), so that tables across jobs admit the points
+    // each job's own fits admitted. NULL in rows stored before.
+    R"sql(
+ALTER TABLE measurements ADD COLUMN v_t0_err_mm_s REAL;
+ALTER TABLE measurements ADD COLUMN slope_window_lowest_h_mm REAL;
+)sql",
 };
 
 int user_version(Database& db) {

@@ -59,8 +59,9 @@ std::vector<std::string> split_csv_line(const std::string& line) {
 // measurements.csv into typed rows, by column name, so a reordered or extended file
 // still lands in the right columns.
 void insert_measurements(Database& db, std::int64_t job_id, const std::string& csv) {
-  static const std::vector<std::string> kColumns = {"t_s",        "r_mm",       "h_mm",     "slope",
-                                                    "q_mm2_s",    "v_bar_mm_s", "v_t0_mm_s", "h_s_mm"};
+  static const std::vector<std::string> kColumns = {"t_s",        "r_mm",        "h_mm",     "slope",
+                                                    "q_mm2_s",    "v_bar_mm_s",  "v_t0_mm_s", "h_s_mm",
+                                                    "v_t0_err_mm_s", "slope_window_lowest_h_mm"};
   std::stringstream in(csv);
   std::string line;
   if (!std::getline(in, line)) return;
@@ -72,8 +73,8 @@ void insert_measurements(Database& db, std::int64_t job_id, const std::string& c
     }
   }
   auto insert = db.prepare(
-      "INSERT INTO measurements (job_id, t_s, r_mm, h_mm, slope, q_mm2_s, v_bar_mm_s, v_t0_mm_s, h_s_mm) "
-      "VALUES (?, ?, ?, ?, ?, ?, ?, ?, ?)");
+      "INSERT INTO measurements (job_id, t_s, r_mm, h_mm, slope, q_mm2_s, v_bar_mm_s, v_t0_mm_s, h_s_mm, "
+      "v_t0_err_mm_s, slope_window_lowest_h_mm) VALUES (?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?)");
   while (std::getline(in, line)) {
     if (line.empty()) continue;
     const auto cells = split_csv_line(line);
@@ -499,7 +500,8 @@ std::map<std::int64_t, std::vector<analysis::MeasurementRow>> Store::measurement
     const std::vector<std::int64_t>& job_ids) {
   std::lock_guard lock(mutex_);
   auto select = db_.prepare(
-      "SELECT t_s, r_mm, h_mm, slope, q_mm2_s, v_bar_mm_s, v_t0_mm_s, h_s_mm FROM measurements "
+      "SELECT t_s, r_mm, h_mm, slope, q_mm2_s, v_bar_mm_s, v_t0_mm_s, h_s_mm, v_t0_err_mm_s, "
+      "slope_window_lowest_h_mm FROM measurements "
       "WHERE job_id = ? ORDER BY rowid");
   std::map<std::int64_t, std::vector<analysis::MeasurementRow>> out;
   for (const std::int64_t id : job_ids) {
@@ -510,6 +512,7 @@ std::map<std::int64_t, std::vector<analysis::MeasurementRow>> Store::measurement
       analysis::MeasurementRow row;
       row.t_s = cell(0), row.r_mm = cell(1), row.h_mm = cell(2), row.slope = cell(3), row.q_mm2_s = cell(4);
       row.v_bar_mm_s = cell(5), row.v_t0_mm_s = cell(6), row.h_s_mm = cell(7);
+      row.v_t0_err_mm_s = cell(8), row.slope_window_lowest_h_mm = cell(9);
       out[id].push_back(row);
     }
   }

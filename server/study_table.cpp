@@ -2,7 +2,6 @@
 
 #include <cmath>
 #include <cstdlib>
-#include <set>
 
 #include "core/analysis/fits.h"
 #include "core/analysis/study.h"

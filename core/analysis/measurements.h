@@ -12,8 +12,9 @@ namespace pileflow::analysis {
 
 constexpr double not_available = std::numeric_limits<double>::quiet_NaN();
 
-// One row of measurements.csv (t_s,r_mm,h_mm,slope,q_mm2_s,v_bar_mm_s,v_t0_mm_s,h_s_mm);
-// NaN where a value is unavailable. The rest goes to fits.json.
+// One row of measurements.csv (t_s,r_mm,h_mm,slope,q_mm2_s,v_bar_mm_s,v_t0_mm_s,h_s_mm,
+// v_t0_err_mm_s,slope_window_lowest_h_mm); NaN where a value is unavailable. The rest goes
+// to fits.json.
 struct MeasurementRow {
   double t_s = not_available;
   double r_mm = not_available;

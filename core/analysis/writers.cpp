@@ -30,8 +30,11 @@ std::string profiles_csv(const ProfileSeries& series, LabHeader header) {
 }
 
 std::string measurements_csv(const std::vector<MeasurementRow>& rows) {
-  std::string out = "t_s,r_mm,h_mm,slope,q_mm2_s,v_bar_mm_s,v_t0_mm_s,h_s_mm\n";
-  for (const auto& r : rows) out += join({r.t_s, r.r_mm, r.h_mm, r.slope, r.q_mm2_s, r.v_bar_mm_s, r.v_t0_mm_s, r.h_s_mm});
+  std::string out = "t_s,r_mm,h_mm,slope,q_mm2_s,v_bar_mm_s,v_t0_mm_s,h_s_mm,v_t0_err_mm_s,slope_window_lowest_h_mm\n";
+  for (const auto& r : rows) {
+    out += join({r.t_s, r.r_mm, r.h_mm, r.slope, r.q_mm2_s, r.v_bar_mm_s, r.v_t0_mm_s, r.h_s_mm, r.v_t0_err_mm_s,
+                 r.slope_window_lowest_h_mm});
+  }
   return out;
 }
 

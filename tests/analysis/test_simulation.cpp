@@ -64,7 +64,7 @@ TEST(AnalyzeSimulation, RowsAtTnWithAnalyticFluxAndFittedSurfaceFlow) {
   EXPECT_NEAR(result.measurements[3].t_s, 0.14, 1e-12);  // frame nearest t_1 = 0.1414
 
   const std::string csv = measurements_csv(result.measurements);
-  EXPECT_EQ(csv.substr(0, csv.find('\n')), "t_s,r_mm,h_mm,slope,q_mm2_s,v_bar_mm_s,v_t0_mm_s,h_s_mm");
+  EXPECT_EQ(csv.substr(0, csv.find('\n')), "t_s,r_mm,h_mm,slope,q_mm2_s,v_bar_mm_s,v_t0_mm_s,h_s_mm,v_t0_err_mm_s,slope_window_lowest_h_mm");
   EXPECT_EQ(std::count(csv.begin(), csv.end(), '\n'), 28);
 
   proto::Result proto_result;

@@ -6,6 +6,7 @@
 // fits from the core's per-job fits, as a real run stores them. The estimators' coverage
 // over many seeds is tested in tests/analysis/test_study.cpp; here, the wiring.
 #include <cmath>
+#include <cstdlib>
 #include <fstream>
 #include <numbers>
 #include <random>
@@ -42,12 +43,12 @@ double law(double s) { return s / (kMu * kMu - s * s); }  // v / (c v_vib), phys
 
 struct SyntheticJob {
   job::Output output;
-  std::size_t admitted = 0;  // v_bar rows the per-job admission keeps (finite, h >= 2 d, s > 0)
+  std::size_t admitted = 0;  // v_bar rows the per-job admission keeps (finite, h and window >= 2 d)
 };
 
-// 40 rows at 3 radii: slopes uniform in [0.03, 0.30], h = 6 mm; 15 % thin rows (h = 0.6 mm,
-// v_bar five times the law: refused, or the fits would be far off) and 5 % dropouts (no
-// v_bar). v_bar has noise sd 5 % of the law at s = 0.15; each thick row has a velocity
+// 40 rows at 3 radii: slopes uniform in [0.03, 0.30], h = 6 mm; 15 % thin rows (h = 0.6 mm)
+// and of the rest 10 % whose slope window reaches thin pile, both with v_bar five times the
+// law (refused, or the fits would be far off), and 5 % dropouts (no v_bar). v_bar has noise sd 5 % of the law at s = 0.15; each thick row has a velocity
 // profile v(z) = v_t0 exp(-z / h_s) with 3 % noise per bin, v_t0 = c0 v_vib s/(mu² - s²),
 // h_s = a s h, fitted by the core (fit_exponential).
 SyntheticJob synthetic_job(const Condition& condition, std::mt19937_64& rng, double repose) {
@@ -62,12 +63,15 @@ SyntheticJob synthetic_job(const Condition& condition, std::mt19937_64& rng, dou
     row.t_s = 0.1 * (1 + k / 3);
     row.r_mm = radii[k % 3];
     row.slope = slope(rng);
-    const bool thin = unit(rng) < 0.15, dropout = unit(rng) < 0.05;
+    const bool thin = unit(rng) < 0.15, thin_window = !thin && unit(rng) < 0.1, dropout = unit(rng) < 0.05;
     row.h_mm = thin ? 0.6 : 6.0;
+    row.slope_window_lowest_h_mm = thin || thin_window ? 0.6 : row.h_mm;
     const double v_bar = condition.c * vv * law(row.slope);
-    row.v_bar_mm_s = dropout ? NAN : (thin ? 5.0 * v_bar : v_bar + 0.05 * condition.c * vv * law(0.15) * noise(rng));
+    row.v_bar_mm_s = dropout ? NAN
+                     : thin || thin_window ? 5.0 * v_bar
+                                           : v_bar + 0.05 * condition.c * vv * law(0.15) * noise(rng);
     row.q_mm2_s = row.v_bar_mm_s * row.h_mm;
-    if (!thin && !dropout) ++out.admitted;
+    if (!thin && !thin_window && !dropout) ++out.admitted;
     if (!thin) {
       analysis::VelocityProfile profile;
       profile.t_a_s = row.t_s, profile.t_b_s = row.t_s + 0.05, profile.r_mm = row.r_mm, profile.h_mm = row.h_mm;
@@ -315,6 +319,13 @@ TEST_F(StudyTable, ReportWritesEveryFigureAndTheTableOfTableMu) {
     EXPECT_TRUE(is_png(out / name)) << name;
   }
   EXPECT_NE(md.find("pileflow report --by amplitude_mm"), std::string::npos);
+  // PILEFLOW_TEST_PLOTS=DIR keeps the report (DIR/report/) to look at it.
+  if (const char* keep = std::getenv("PILEFLOW_TEST_PLOTS"); keep != nullptr && *keep != '\0') {
+    const auto kept = std::filesystem::path(keep) / "report";
+    std::filesystem::create_directories(kept);
+    std::filesystem::copy(out, kept, std::filesystem::copy_options::recursive |
+                                         std::filesystem::copy_options::overwrite_existing);
+  }
   // The table in report.md holds table --json's numbers (6 significant digits for values,
   // 2 for errors).
   const auto table = daemon_->client_json({"table", "--by", "amplitude_mm", "--mu", "pooled", "--preset", "small-2d"});
