@@ -333,7 +333,7 @@ struct ExportOptions {
   CommonOptions common;
   std::int64_t id = 0;
   std::string out;
-  bool table = false;
+  std::string table_value;  // --table [VALUE]
   bool include_poor_fits = false;
   std::string by, value = "ndt_bulk.c", preset, mu;
   std::optional<double> reference_slope;
@@ -411,7 +411,11 @@ void register_plot(CLI::App& app, int& exit_code) {
   auto* command = app.add_subcommand("plot", "PNG plots of a job (ID), or of a table column against a condition (--table)");
   command->add_option("id", options->id, "job id");
   command->add_option("--out", options->out, "directory (default: ./job-ID or ./table)");
-  command->add_flag("--table", options->table, "plot a fitted value of `pileflow table` against its --by field");
+  auto* table_option = command->add_option(
+      "--table", options->table_value,
+      "plot a fitted value of `pileflow table` against its --by field; the value may follow (--table c), "
+      "as --value gives it");
+  table_option->expected(0, 1);
   command->add_option("--by", options->by, "with --table: the spec field on the x axis");
   command->add_option("--value", options->value, "with --table: the plotted value")->capture_default_str();
   command->add_option("--preset", options->preset, "with --table: only jobs built from this preset");
@@ -422,11 +426,12 @@ void register_plot(CLI::App& app, int& exit_code) {
   command->add_option("--reference-slope", options->reference_slope, "with --table --mu: where v_bar_ref is reported");
   command->add_option("--dimension", options->dimension, "with --table: only jobs of this dimension (2 or 3)");
   add_common_options(*command, options->common);
-  command->callback([options, &exit_code] {
+  command->callback([options, table_option, &exit_code] {
     run_guarded(exit_code, [&] {
       std::vector<std::string> pngs;
       std::vector<std::pair<std::string, std::string>> skipped;
-      if (options->table) {
+      if (table_option->count() > 0) {
+        if (!options->table_value.empty()) options->value = options->table_value;
         if (options->by.empty()) throw std::invalid_argument("plot --table needs --by FIELD");
         Connection connection(options->common.resolved());
         if (!options->mu.empty()) {

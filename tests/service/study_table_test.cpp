@@ -286,7 +286,7 @@ bool is_png(const std::filesystem::path& path) {
 
 TEST_F(StudyTable, PlotTableDrawsTheStudyValueWithBothErrors) {
   const auto out = *dir_ / "plot";
-  const auto plot = daemon_->client_json({"plot", "--table", "--value", "c", "--by", "amplitude_mm", "--mu", "pooled",
+  const auto plot = daemon_->client_json({"plot", "--table", "c", "--by", "amplitude_mm", "--mu", "pooled",
                                           "--preset", "small-2d", "--out", out.string()});
   ASSERT_EQ(plot["png"].size(), 1u);
   EXPECT_TRUE(is_png(plot["png"][0].get<std::string>())) << plot.dump();
