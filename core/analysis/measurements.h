@@ -5,14 +5,16 @@
 #include <vector>
 
 #include "core/analysis/fit_result.h"
+#include "core/analysis/fits.h"
 #include "core/analysis/frame.h"
 
 namespace pileflow::analysis {
 
 constexpr double not_available = std::numeric_limits<double>::quiet_NaN();
 
-// One row of measurements.csv (t_s,r_mm,h_mm,slope,q_mm2_s,v_bar_mm_s,v_t0_mm_s,h_s_mm);
-// NaN where a value is unavailable. The rest goes to fits.json.
+// One row of measurements.csv (t_s,r_mm,h_mm,slope,q_mm2_s,v_bar_mm_s,v_t0_mm_s,h_s_mm,
+// v_t0_err_mm_s,slope_window_lowest_h_mm); NaN where a value is unavailable. The rest goes
+// to fits.json.
 struct MeasurementRow {
   double t_s = not_available;
   double r_mm = not_available;
@@ -40,6 +42,15 @@ std::vector<double> measurement_times(double t_first_s, double t_last_s, double 
 std::vector<MeasurementRow> measure_transport(const ProfileSeries& series, const std::vector<double>& times_s,
                                               const std::vector<double>& radii_mm,
                                               double slope_half_window_mm, double flux_window_s);
+
+// The points the fits of SPEC §8 take from the rows, one per row in row order: v_bar and
+// v_t0 against the slope (v_t0 grouped by analysis radius for its error) and h_s / h. The
+// per-job fits and the study's tables across jobs (study.h) both build them here.
+struct FitPoints {
+  std::vector<TransportPoint> bulk, surface;
+  std::vector<LayerPoint> layer;
+};
+FitPoints fit_points(const std::vector<MeasurementRow>& rows);
 
 struct FitSet {
   FitResult ndt_bulk;           // c, mu free
