@@ -324,18 +324,24 @@ Row dem_row(const proto::JobSpec& scene, double dt_fraction, double kn, unsigned
   return row;
 }
 
+// The continuum model on the scene's disk with this law, from the reference's profile.
+proto::JobSpec continuum_spec(const proto::JobSpec& scene, double c, double mu, unsigned cells) {
+  proto::JobSpec spec = scene;
+  spec.set_model(proto::MODEL_NDT);
+  spec.set_ndt_c(c);
+  spec.set_ndt_mu(mu);
+  spec.set_ndt_cells(cells);
+  spec.set_ndt_initial("job:reference");
+  job::validate(spec);
+  return spec;
+}
+
 // The continuum model calibrated from the reference rows: pooled c and mu, and the
 // seed-mean profile at t = 0 (or the seed-mean settled profile) as the initial pile.
 Row ndt_row(const proto::JobSpec& scene, const PooledLaw& law, const ndt::SampledProfile& initial,
             const std::string& initial_name, unsigned cells, double dt_ms, const std::string& calibration = "points",
             const std::string& label_tail = "") {
-  proto::JobSpec spec = scene;
-  spec.set_model(proto::MODEL_NDT);
-  spec.set_ndt_c(law.c);
-  spec.set_ndt_mu(law.mu);
-  spec.set_ndt_cells(cells);
-  spec.set_ndt_initial("job:reference");
-  job::validate(spec);
+  const proto::JobSpec spec = continuum_spec(scene, law.c, law.mu, cells);
   ndt::Problem problem = ndt::problem_from_spec(spec, &initial);
   problem.max_time_step_s = dt_ms * 1e-3;
   Row row;
@@ -376,13 +382,7 @@ std::optional<ProfileLaw> profile_law(const proto::JobSpec& scene, const Row& re
   mean.grid = reference.runs.front().series.grid;
   mean.t_s = reference.runs.front().series.t_s;
   mean.h_mm = mean_field(pointers(reference.runs));
-  proto::JobSpec spec = scene;
-  spec.set_model(proto::MODEL_NDT);
-  spec.set_ndt_c(start.c);
-  spec.set_ndt_mu(start.mu);
-  spec.set_ndt_cells(cells);
-  spec.set_ndt_initial("job:reference");
-  job::validate(spec);
+  const proto::JobSpec spec = continuum_spec(scene, start.c, start.mu, cells);
   const ndt::Problem problem = ndt::problem_from_spec(spec, &initial);
   ndt::ProfileFitOptions options;
   options.empty_bins = ndt::ProfileFitOptions::EmptyBins::bare_floor;

@@ -8,7 +8,6 @@
 #include <iostream>
 #include <map>
 #include <memory>
-#include <numbers>
 #include <optional>
 #include <sstream>
 
@@ -19,6 +18,7 @@
 #include "client/study_plots.h"
 #include "client/study_table.h"
 #include "core/analysis/lab_file.h"
+#include "core/job/spec.h"
 
 namespace pileflow::client {
 namespace {
@@ -124,7 +124,7 @@ Plots plot_job(const proto::Reply& reply, const fs::path& out) {
   }
   for (auto* data : {&bulk, &surface, &layer}) data->save();
 
-  const double v_vib = job.spec().amplitude_mm() * 2.0 * std::numbers::pi * job.spec().frequency_hz();
+  const double v_vib = job::v_vib_mm_s(job.spec());
   const FitView c = fit_view(result, "ndt_bulk", "c"), mu_fit = fit_view(result, "ndt_bulk", "mu");
   const FitView c0 = fit_view(result, "ndt_surface", "c0"), a = fit_view(result, "layer", "a");
   const double mu = mu_fit.value;

@@ -5,7 +5,6 @@
 #include <limits>
 #include <cstdio>
 #include <map>
-#include <numbers>
 
 #include <google/protobuf/descriptor.h>
 
@@ -67,9 +66,8 @@ struct Accumulator {
 
 std::string spec_field_text(const proto::JobSpec& spec, const std::string& name) {
   // Conditions derived from the vibration (SPEC §5), as the study tabulates them.
-  const double omega = 2.0 * std::numbers::pi * spec.frequency_hz();
-  if (name == "v_vib_mm_s") return job::format_number(spec.amplitude_mm() * omega);
-  if (name == "gamma") return job::format_number(spec.amplitude_mm() * omega * omega / spec.gravity_mm_s2());
+  if (name == "v_vib_mm_s") return job::format_number(job::v_vib_mm_s(spec));
+  if (name == "gamma") return job::format_number(job::gamma(spec));
   const auto* descriptor = spec.GetDescriptor();
   const FieldDescriptor* field = descriptor->FindFieldByName(name);
   if (field == nullptr) {
