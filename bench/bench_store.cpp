@@ -7,11 +7,13 @@
 // With --running-jobs 2 the daemon runs two real DEM jobs (demo-2d, one thread each) once
 // with no requests and once (the same specs again, --force) under the load, the clients
 // going on past their R requests until both jobs end; it reports the jobs' stepping rate
-// (grain_steps_per_s) in both rounds.
+// (grain_steps_per_s) in both rounds. --clients-nice N runs the client threads at nice N,
+// so that on a small machine they stand for clients elsewhere and take only spare CPU.
 #include <arpa/inet.h>
 #include <netinet/in.h>
 #include <signal.h>
 #include <spawn.h>
+#include <sys/resource.h>
 #include <sys/socket.h>
 #include <sys/wait.h>
 #include <unistd.h>
@@ -148,7 +150,7 @@ double percentile(std::vector<double> values, double p) {
 }  // namespace
 
 int main(int argc, char** argv) {
-  int jobs = 10000, clients = 20, requests = 500, running_jobs = 0;
+  int jobs = 10000, clients = 20, requests = 500, running_jobs = 0, clients_nice = 0;
   for (int i = 1; i + 1 < argc; i += 2) {
     const std::string flag = argv[i];
     const int value = std::stoi(argv[i + 1]);
@@ -156,8 +158,9 @@ int main(int argc, char** argv) {
     else if (flag == "--clients") clients = value;
     else if (flag == "--requests") requests = value;
     else if (flag == "--running-jobs") running_jobs = value;
+    else if (flag == "--clients-nice") clients_nice = value;
     else {
-      std::cerr << "usage: bench_store [--jobs N] [--clients C] [--requests R] [--running-jobs 0|2]\n";
+      std::cerr << "usage: bench_store [--jobs N] [--clients C] [--requests R] [--running-jobs 0|2] [--clients-nice 0..19]\n";
       return 2;
     }
   }
@@ -338,6 +341,9 @@ int main(int argc, char** argv) {
     std::vector<std::jthread> threads;
     for (int c = 0; c < clients; ++c) {
       threads.emplace_back([&, c] {
+        // A niced client thread stands for a client on another machine: it takes only the
+        // CPU the daemon and its jobs leave.
+        if (clients_nice > 0) ::setpriority(PRIO_PROCESS, static_cast<id_t>(::gettid()), clients_nice);
         Client mine(endpoint);
         std::mt19937 local(static_cast<unsigned>(c));
         std::uniform_int_distribution<std::int64_t> pick(1, jobs);
