@@ -13,6 +13,7 @@
 #include "core/analysis/number_text.h"
 #include "core/job/dump_job.h"
 #include "core/util/files.h"
+#include "core/util/json_number.h"
 
 namespace pileflow::client {
 namespace {
@@ -114,7 +115,6 @@ std::string parameters_line(const Parameters& p, const AnalyzeOptions& options, 
   return text;
 }
 
-nlohmann::json number(double v) { return std::isfinite(v) ? nlohmann::json(v) : nlohmann::json(nullptr); }
 
 // One line per interval (one per match when it has none): the match's window, velocity,
 // error and refusal beside the interval's Dt, shift, f_cc, second-peak ratio, dropouts,
@@ -144,11 +144,11 @@ nlohmann::json summary_json(const LabAnalysis& lab, const nlohmann::json& parame
   j["parameters"] = parameters;
   j["c_ok"] = fits.ndt_bulk_mu_fixed.ok;
   j["c_note"] = fits.ndt_bulk_mu_fixed.note;
-  j["c_r_squared"] = number(fits.ndt_bulk_mu_fixed.r_squared);
-  j["c"] = number(fits.ndt_bulk_mu_fixed.parameters[0].value);
-  j["c_err"] = number(fits.ndt_bulk_mu_fixed.parameters[0].std_error);
-  j["c0"] = number(fits.ndt_surface.parameters[0].value);
-  j["c0_err"] = number(fits.ndt_surface.parameters[0].std_error);
+  j["c_r_squared"] = util::number_or_null(fits.ndt_bulk_mu_fixed.r_squared);
+  j["c"] = util::number_or_null(fits.ndt_bulk_mu_fixed.parameters[0].value);
+  j["c_err"] = util::number_or_null(fits.ndt_bulk_mu_fixed.parameters[0].std_error);
+  j["c0"] = util::number_or_null(fits.ndt_surface.parameters[0].value);
+  j["c0_err"] = util::number_or_null(fits.ndt_surface.parameters[0].std_error);
   j["mu"] = lab.mu;
   j["points_used"] = fits.ndt_bulk_mu_fixed.used.size();
   j["points_used_c0"] = fits.ndt_surface.used.size();
@@ -160,15 +160,15 @@ nlohmann::json summary_json(const LabAnalysis& lab, const nlohmann::json& parame
   for (const auto& m : lab.pattern_matches) {
     nlohmann::json intervals = nlohmann::json::array();
     for (const auto& i : m.intervals) {
-      intervals.push_back({{"dt_s", i.dt_s}, {"shift_mm", number(i.shift_mm)}, {"f_cc", number(i.correlation)},
-                           {"second_peak_ratio", number(i.second_peak_ratio)},
+      intervals.push_back({{"dt_s", i.dt_s}, {"shift_mm", util::number_or_null(i.shift_mm)}, {"f_cc", util::number_or_null(i.correlation)},
+                           {"second_peak_ratio", util::number_or_null(i.second_peak_ratio)},
                            {"dropout_fraction", i.dropout_fraction}, {"refusal", to_string(i.refusal)}});
     }
     windows.push_back({{"t_s", m.t_s}, {"r_mm", m.r_mm}, {"window", to_string(m.window)},
                        {"half_window_mm", m.half_window_mm}, {"usable_fraction", m.usable_fraction},
-                       {"matches_kept", m.kept}, {"v_t0_mm_s", number(m.velocity_mm_s)},
-                       {"v_t0_err_mm_s", number(m.velocity_err_mm_s)},
-                       {"matched_v_t0_mm_s", number(m.matched_velocity_mm_s)},
+                       {"matches_kept", m.kept}, {"v_t0_mm_s", util::number_or_null(m.velocity_mm_s)},
+                       {"v_t0_err_mm_s", util::number_or_null(m.velocity_err_mm_s)},
+                       {"matched_v_t0_mm_s", util::number_or_null(m.matched_velocity_mm_s)},
                        {"refusal", to_string(m.refusal)}, {"intervals", intervals}});
   }
   j["surface_velocity"] = windows;

@@ -14,6 +14,7 @@
 #include "core/dem/blowup.h"
 #include "core/job/run.h"
 #include "core/job/spec.h"
+#include "core/util/json_number.h"
 
 namespace pileflow::client {
 
@@ -104,12 +105,11 @@ FitStatus fit_status(const proto::Fit& fit) {
 
 nlohmann::json fits_json(const proto::Result& result) {
   // NaN is not JSON: such numbers are null.
-  auto number = [](double v) { return std::isfinite(v) ? nlohmann::json(v) : nlohmann::json(nullptr); };
   nlohmann::json fits = nlohmann::json::object();
   for (const auto& fit : result.fits()) {
     nlohmann::json parameters = nlohmann::json::object();
     for (const auto& p : fit.parameters()) {
-      parameters[p.name()] = {{"value", number(p.value())}, {"std_error", number(p.std_error())}};
+      parameters[p.name()] = {{"value", util::number_or_null(p.value())}, {"std_error", util::number_or_null(p.std_error())}};
     }
     const FitStatus status = fit_status(fit);
     fits[fit.name()] = {{"parameters", parameters},
@@ -118,8 +118,8 @@ nlohmann::json fits_json(const proto::Result& result) {
                         {"poor_fit", status.poor()},
                         {"points_used", fit.points_used()},
                         {"points_refused", fit.points_refused()},
-                        {"chi2_per_dof", number(fit.chi2_per_dof())},
-                        {"r_squared", number(fit.r_squared())}};
+                        {"chi2_per_dof", util::number_or_null(fit.chi2_per_dof())},
+                        {"r_squared", util::number_or_null(fit.r_squared())}};
   }
   return fits;
 }

@@ -12,6 +12,7 @@
 #include "client/command.h"
 #include "core/job/plan.h"
 #include "core/job/spec.h"
+#include "core/util/json_number.h"
 
 namespace pileflow::client {
 namespace {
@@ -25,7 +26,6 @@ struct PlanArgs {
   bool json = false;
 };
 
-nlohmann::json number_or_null(double v) { return std::isfinite(v) ? nlohmann::json(v) : nlohmann::json(nullptr); }
 
 std::string duration_text(double seconds) {
   char buf[32];
@@ -72,17 +72,17 @@ int plan_command(const PlanArgs& args) {
     out["quantity"] = job::to_string(quantity);
     out["tolerance"] = args.tolerance;
     out["estimated_grains"] = job::estimated_grains(spec);
-    out["rates"] = {{"dem_grain_steps_per_s_2d", number_or_null(model.rates.dem_grain_steps_per_s_2d)},
-                    {"dem_grain_steps_per_s_3d", number_or_null(model.rates.dem_grain_steps_per_s_3d)},
-                    {"ndt_cell_steps_per_s", number_or_null(model.rates.ndt_cell_steps_per_s)},
+    out["rates"] = {{"dem_grain_steps_per_s_2d", util::number_or_null(model.rates.dem_grain_steps_per_s_2d)},
+                    {"dem_grain_steps_per_s_3d", util::number_or_null(model.rates.dem_grain_steps_per_s_3d)},
+                    {"ndt_cell_steps_per_s", util::number_or_null(model.rates.ndt_cell_steps_per_s)},
                     {"dem_settle_s", model.rates.dem_settle_s}};
     nlohmann::json rows = nlohmann::json::array();
     for (const auto& e : plan.estimates) {
       rows.push_back({{"fidelity", e.label},
                       {"model", e.fidelity.model == proto::MODEL_DEM ? "dem" : "ndt"},
                       {"work", e.work},
-                      {"wall_s", number_or_null(e.wall_s)},
-                      {"error", number_or_null(e.error)},
+                      {"wall_s", util::number_or_null(e.wall_s)},
+                      {"error", util::number_or_null(e.error)},
                       {"applicable", e.applicable},
                       {"note", e.note}});
     }

@@ -9,13 +9,13 @@
 #include "core/job/spec.h"
 #include "server/request_error.h"
 #include "server/table.h"
+#include "core/util/json_number.h"
 
 namespace pileflow::server {
 namespace {
 
 constexpr double nan = std::numeric_limits<double>::quiet_NaN();
 
-nlohmann::json finite_or_null(double v) { return std::isfinite(v) ? nlohmann::json(v) : nlohmann::json(nullptr); }
 
 analysis::StudyOptions options_of(const StudyQuery& query) {
   analysis::StudyOptions options;
@@ -65,9 +65,9 @@ analysis::JobPoints job_points(const FitRow& row, const std::vector<analysis::Me
 }
 
 void put(nlohmann::json& row, const std::string& name, const analysis::Estimate& e) {
-  row[name] = finite_or_null(e.value);
-  row[name + "_err"] = finite_or_null(e.err);
-  row[name + "_err_bootstrap"] = finite_or_null(e.err_bootstrap);
+  row[name] = util::number_or_null(e.value);
+  row[name + "_err"] = util::number_or_null(e.err);
+  row[name + "_err_bootstrap"] = util::number_or_null(e.err_bootstrap);
 }
 
 std::string joined_key(const nlohmann::json& key, const std::vector<std::string>& by) {
@@ -143,9 +143,9 @@ nlohmann::json study_table_json(const std::vector<std::shared_ptr<const FitRow>>
 
   nlohmann::json out = {{"by", by},
                         {"mu_mode", analysis::to_string(options.mu_mode)},
-                        {"mu", finite_or_null(table.mu.value)},
-                        {"mu_err", finite_or_null(table.mu.err)},
-                        {"mu_err_bootstrap", finite_or_null(table.mu.err_bootstrap)},
+                        {"mu", util::number_or_null(table.mu.value)},
+                        {"mu_err", util::number_or_null(table.mu.err)},
+                        {"mu_err_bootstrap", util::number_or_null(table.mu.err_bootstrap)},
                         {"reference_slope", options.reference_slope},
                         {"bootstrap_samples", options.bootstrap_samples},
                         {"note", table.note},
@@ -170,14 +170,14 @@ nlohmann::json study_table_json(const std::vector<std::shared_ptr<const FitRow>>
       const analysis::StudyRow& r = table.rows.at(next++);
       row["n_jobs"] = r.n_jobs;
       row["n_points"] = r.n_points;
-      row["mu"] = finite_or_null(r.mu);
-      row["v_vib_mm_s"] = finite_or_null(r.v_vib_mm_s);
+      row["mu"] = util::number_or_null(r.mu);
+      row["v_vib_mm_s"] = util::number_or_null(r.v_vib_mm_s);
       put(row, "c", r.c);
       put(row, "c0", r.c0);
       put(row, "a", r.a);
       put(row, "v_bar_ref", r.v_bar_ref);
       put(row, "mu_free", r.mu_free);
-      row["c_mu_correlation"] = finite_or_null(r.c_mu_correlation);
+      row["c_mu_correlation"] = util::number_or_null(r.c_mu_correlation);
       if (!r.note.empty()) note += (note.empty() ? "" : "; ") + r.note;
     }
     row["reference_slope"] = options.reference_slope;

@@ -10,13 +10,13 @@
 
 #include "core/job/spec.h"
 #include "server/request_error.h"
+#include "core/util/json_number.h"
 
 namespace pileflow::server {
 namespace {
 
 using google::protobuf::FieldDescriptor;
 
-nlohmann::json finite_or_null(double v) { return std::isfinite(v) ? nlohmann::json(v) : nlohmann::json(nullptr); }
 
 // Mean, sample standard deviation (null below two) and count.
 nlohmann::json spread(const std::vector<double>& samples) {
@@ -47,7 +47,7 @@ struct Accumulator {
     for (double e : std_errors) error_sum += e;
     out["fit_error"] = std_errors.empty() ? nlohmann::json(nullptr)
                                           : nlohmann::json(error_sum / static_cast<double>(std_errors.size()));
-    out["r_squared_min"] = finite_or_null(r_squared_min);
+    out["r_squared_min"] = util::number_or_null(r_squared_min);
     out["left_out"] = left_out;
     // Jobs of the group with no value here: their fit gave none (failed).
     std::vector<std::int64_t> present = averaged;

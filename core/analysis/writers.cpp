@@ -3,11 +3,11 @@
 #include <cmath>
 
 #include "core/analysis/number_text.h"
+#include "core/util/json_number.h"
 
 namespace pileflow::analysis {
 namespace {
 
-nlohmann::json value(double v) { return std::isfinite(v) ? nlohmann::json(v) : nlohmann::json(nullptr); }
 
 std::string join(std::initializer_list<double> values) {
   std::string line;
@@ -54,27 +54,27 @@ nlohmann::json fit_json(const FitResult& fit, const std::vector<MeasurementRow>&
   j["name"] = fit.name;
   j["ok"] = fit.ok;
   j["note"] = fit.note;
-  for (const auto& p : fit.parameters) j["parameters"][p.name] = {{"value", value(p.value)}, {"std_error", value(p.std_error)}};
-  for (const auto& p : fit.fixed) j["fixed"][p.name] = value(p.value);
+  for (const auto& p : fit.parameters) j["parameters"][p.name] = {{"value", util::number_or_null(p.value)}, {"std_error", util::number_or_null(p.std_error)}};
+  for (const auto& p : fit.fixed) j["fixed"][p.name] = util::number_or_null(p.value);
   j["points_used"] = fit.used.size();
   j["points_refused"] = fit.refused.size();
   nlohmann::json refused = nlohmann::json::array();
   for (const auto& r : fit.refused) {
     nlohmann::json entry{{"index", r.index}, {"reason", to_string(r.reason)}};
     if (!r.detail.empty()) entry["detail"] = r.detail;
-    if (r.index < rows.size()) entry["t_s"] = value(rows[r.index].t_s), entry["r_mm"] = value(rows[r.index].r_mm);
+    if (r.index < rows.size()) entry["t_s"] = util::number_or_null(rows[r.index].t_s), entry["r_mm"] = util::number_or_null(rows[r.index].r_mm);
     refused.push_back(entry);
   }
   j["refused"] = refused;
   j["used"] = fit.used;
   j["loss"] = fit.loss;
   if (!fit.robust_weight.empty()) j["robust_weight"] = fit.robust_weight;
-  j["chi2_per_dof"] = value(fit.chi2_per_dof);
-  j["r_squared"] = value(fit.r_squared);
-  j["correlation"] = value(fit.correlation);
-  j["admitted_slope_range"] = {value(fit.slope_min), value(fit.slope_max)};
-  j["reference_slope"] = value(fit.reference_slope);
-  j["model_at_reference"] = {{"value", value(fit.model_at_reference)}, {"std_error", value(fit.model_at_reference_err)}};
+  j["chi2_per_dof"] = util::number_or_null(fit.chi2_per_dof);
+  j["r_squared"] = util::number_or_null(fit.r_squared);
+  j["correlation"] = util::number_or_null(fit.correlation);
+  j["admitted_slope_range"] = {util::number_or_null(fit.slope_min), util::number_or_null(fit.slope_max)};
+  j["reference_slope"] = util::number_or_null(fit.reference_slope);
+  j["model_at_reference"] = {{"value", util::number_or_null(fit.model_at_reference)}, {"std_error", util::number_or_null(fit.model_at_reference_err)}};
   return j;
 }
 
@@ -87,18 +87,18 @@ nlohmann::json fits_json(const AnalysisResult& result) {
   }
   nlohmann::json consistency = nlohmann::json::array();
   for (const auto& r : rows) {
-    consistency.push_back({{"t_s", value(r.t_s)},
-                           {"r_mm", value(r.r_mm)},
-                           {"slope", value(r.slope)},
-                           {"v_bar_mm_s", value(r.v_bar_mm_s)},
-                           {"v_bar_pred_mm_s", value(r.v_bar_pred_mm_s)},
-                           {"v_t0_mm_s", value(r.v_t0_mm_s)},
-                           {"v_t0_err_mm_s", value(r.v_t0_err_mm_s)},
-                           {"h_s_mm", value(r.h_s_mm)},
-                           {"h_s_err_mm", value(r.h_s_err_mm)},
-                           {"flux_window_s", value(r.dt_s)},
+    consistency.push_back({{"t_s", util::number_or_null(r.t_s)},
+                           {"r_mm", util::number_or_null(r.r_mm)},
+                           {"slope", util::number_or_null(r.slope)},
+                           {"v_bar_mm_s", util::number_or_null(r.v_bar_mm_s)},
+                           {"v_bar_pred_mm_s", util::number_or_null(r.v_bar_pred_mm_s)},
+                           {"v_t0_mm_s", util::number_or_null(r.v_t0_mm_s)},
+                           {"v_t0_err_mm_s", util::number_or_null(r.v_t0_err_mm_s)},
+                           {"h_s_mm", util::number_or_null(r.h_s_mm)},
+                           {"h_s_err_mm", util::number_or_null(r.h_s_err_mm)},
+                           {"flux_window_s", util::number_or_null(r.dt_s)},
                            {"slope_window_clipped", r.slope_window_clipped},
-                           {"slope_window_lowest_h_mm", value(r.slope_window_lowest_h_mm)}});
+                           {"slope_window_lowest_h_mm", util::number_or_null(r.slope_window_lowest_h_mm)}});
   }
   j["consistency"] = consistency;
   return j;
@@ -109,7 +109,7 @@ nlohmann::json replicates_json(const ReplicateSummary& summary) {
   j["replicates"] = summary.replicates;
   for (const auto& [fit_name, by_parameter] : summary.spread) {
     for (const auto& [parameter, s] : by_parameter) {
-      j["spread"][fit_name][parameter] = {{"mean", value(s.mean)}, {"sd", value(s.sd)}, {"se", value(s.se)}, {"n", s.n}};
+      j["spread"][fit_name][parameter] = {{"mean", util::number_or_null(s.mean)}, {"sd", util::number_or_null(s.sd)}, {"se", util::number_or_null(s.se)}, {"n", s.n}};
     }
   }
   for (const FitResult* fit : {&summary.pooled.ndt_bulk, &summary.pooled.ndt_bulk_mu_fixed, &summary.pooled.ndt_surface,

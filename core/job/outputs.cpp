@@ -6,13 +6,13 @@
 #include "core/analysis/writers.h"
 #include "core/job/dem_job.h"
 #include "core/job/spec.h"
+#include "core/util/json_number.h"
 
 namespace pileflow::job {
 namespace {
 
 using nlohmann::json;
 
-json number_or_null(double value) { return std::isfinite(value) ? json(value) : json(nullptr); }
 
 analysis::LabHeader header_of(const proto::JobSpec& spec, double repose_slope) {
   analysis::LabHeader h;
@@ -69,8 +69,8 @@ void fill_outputs(const proto::JobSpec& spec, const analysis::ProfileSeries& ser
                                          &analysis.fits.ndt_surface, &analysis.fits.layer}) {
     const std::string suffix = fit == &analysis.fits.ndt_bulk_mu_fixed ? "_mu_fixed" : "";
     for (const auto& p : fit->parameters) {
-      fit_values[p.name + suffix] = number_or_null(fit->ok ? p.value : NAN);
-      fit_values[p.name + suffix + "_err"] = number_or_null(fit->ok ? p.std_error : NAN);
+      fit_values[p.name + suffix] = util::number_or_null(fit->ok ? p.value : NAN);
+      fit_values[p.name + suffix + "_err"] = util::number_or_null(fit->ok ? p.std_error : NAN);
     }
     fit_values[fit->name + "_points_used"] = fit->used.size();
   }
@@ -83,7 +83,7 @@ void fill_outputs(const proto::JobSpec& spec, const analysis::ProfileSeries& ser
   s["grains_removed"] = r.grains_removed();
   s["removed_volume"] = summary.removed_volume;
   if (!summary.mass_balance.is_null()) s["mass_balance"] = summary.mass_balance;
-  s["repose_slope"] = number_or_null(r.repose_slope());
+  s["repose_slope"] = util::number_or_null(r.repose_slope());
   s["settled"] = summary.settled;
   s["settle_time_s"] = summary.settle_time_s;
   s["steps"] = r.steps();
