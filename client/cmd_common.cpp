@@ -1,16 +1,19 @@
 #include "client/cmd_common.h"
 
+#include <algorithm>
 #include <cmath>
 #include <cstdio>
 #include <ctime>
 #include <fstream>
 #include <iostream>
+#include <set>
 #include <sstream>
 
 #include <google/protobuf/util/json_util.h>
 
 #include "client/spec_fields.h"
 #include "core/analysis/lab_file.h"
+#include "core/analysis/result_schema.h"
 #include "core/dem/blowup.h"
 #include "core/job/run.h"
 #include "core/job/spec.h"
@@ -125,13 +128,30 @@ nlohmann::json fits_json(const proto::Result& result) {
 }
 
 const std::vector<TableColumn>& table_columns() {
-  static const std::vector<TableColumn> columns = {
-      {"ndt_bulk.c", "c", "NDT coefficient c of the bulk fit v_bar(slope) with c and mu both free"},
-      {"ndt_bulk.mu", "mu", "friction coefficient mu of that same fit (c and mu free)"},
-      {"ndt_bulk_mu_fixed.c", "c(mu=tan)", "c of the bulk fit with mu held at the repose slope (tan of the repose angle)"},
-      {"ndt_surface.c0", "c0", "surface coefficient c0 of the fit to the surface velocity v_t0(slope)"},
-      {"layer.a", "a", "a of the fluidised-layer fit h_s/h = a * slope"},
-      {"repose_slope", "repose", "slope of the settled pile before shaking (measured, not fitted)"}};
+  static const std::vector<TableColumn> columns = [] {
+    std::vector<TableColumn> out;
+    for (const auto& p : analysis::schema::fit_parameters()) out.push_back({std::string(p.key), std::string(p.title), std::string(p.meaning), true});
+    for (const auto& s : analysis::schema::job_scalars()) out.push_back({std::string(s.name), std::string(s.title), std::string(s.meaning), false});
+    return out;
+  }();
+  return columns;
+}
+
+std::vector<TableColumn> table_columns(const nlohmann::json& table) {
+  std::vector<TableColumn> columns = table_columns();
+  std::set<std::string> extra;
+  for (const auto& row : table["rows"]) {
+    for (const auto& [key, value] : row["values"].items()) {
+      const bool known = std::any_of(columns.begin(), columns.end(), [&](const TableColumn& c) { return c.key == key; });
+      if (!known) extra.insert(key);
+    }
+  }
+  // A value the schema of this build does not name (a newer worker's scalar, or a fit
+  // parameter added since): shown under its own name.
+  for (const auto& key : extra) {
+    const bool fitted = key.find('.') != std::string::npos;
+    columns.push_back({key, key, fitted ? "fitted parameter" : "per-job value", fitted});
+  }
   return columns;
 }
 
@@ -182,6 +202,7 @@ nlohmann::json job_json(const proto::JobInfo& job, bool with_spec) {
     out["simulated_s"] = r.simulated_s();
     out["wall_s"] = r.wall_s();
     out["fits"] = fits_json(r);
+    out["scalars"] = analysis::schema::scalars_json(r);
     out["provenance"] = job::provenance_json(r.provenance());
     // Files the daemon keeps beside its store (snapshots, the settled pile for LAMMPS).
     const auto summary = nlohmann::json::parse(r.summary_json(), nullptr, false);

@@ -55,11 +55,15 @@ struct FitStatus {
 };
 FitStatus fit_status(const proto::Fit& fit);
 
-// The table's columns: key in the table JSON, title, and what it is.
+// The table's columns: key in the table JSON, title, what it is, and whether it is a fitted
+// parameter (or a per-job scalar). From the result schema (core/analysis/result_schema.h).
 struct TableColumn {
   std::string key, title, meaning;
+  bool fitted = true;
 };
 const std::vector<TableColumn>& table_columns();
+// The schema's columns and then any other value the table holds, under its own name.
+std::vector<TableColumn> table_columns(const nlohmann::json& table);
 // The table JSON with every value's mean, sd and n replaced by its with_poor_fits ones
 // (fits with R² < 0 averaged in too) where include_poor_fits.
 nlohmann::json table_with_choice(nlohmann::json table, bool include_poor_fits);

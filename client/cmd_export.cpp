@@ -18,6 +18,7 @@
 #include "client/study_plots.h"
 #include "client/study_table.h"
 #include "core/analysis/lab_file.h"
+#include "core/analysis/result_schema.h"
 #include "core/job/spec.h"
 
 namespace pileflow::client {
@@ -110,17 +111,14 @@ Plots plot_job(const proto::Reply& reply, const fs::path& out) {
   const auto& job = reply.jobs(0);
   const auto& result = job.result();
   const std::string of_job = ", job " + std::to_string(job.id());
-  const Csv measurements = Csv::parse(reply.files().at("measurements.csv"));
-  const int slope = measurements.column("slope"), v_bar = measurements.column("v_bar_mm_s"),
-            v_t0 = measurements.column("v_t0_mm_s"), h = measurements.column("h_mm"), h_s = measurements.column("h_s_mm");
+  const auto measurements = analysis::schema::from_table(result.measurements());
   // One data file per plot: a row enters where its two numbers are finite.
   DataFile bulk(out / "v_bar.dat"), surface(out / "v_t0.dat"), layer(out / "h_s_over_h.dat");
   for (auto* data : {&bulk, &surface, &layer}) data->next_block("measured");
-  for (const auto& row : measurements.rows) {
-    const double s = row[static_cast<std::size_t>(slope)];
-    bulk.point({s, row[static_cast<std::size_t>(v_bar)]});
-    surface.point({s, row[static_cast<std::size_t>(v_t0)]});
-    layer.point({s, row[static_cast<std::size_t>(h_s)] / row[static_cast<std::size_t>(h)]});
+  for (const auto& row : measurements) {
+    bulk.point({row.slope, row.v_bar_mm_s});
+    surface.point({row.slope, row.v_t0_mm_s});
+    layer.point({row.slope, row.h_s_mm / row.h_mm});
   }
   for (auto* data : {&bulk, &surface, &layer}) data->save();
 
@@ -140,9 +138,8 @@ Plots plot_job(const proto::Reply& reply, const fs::path& out) {
   };
   const bool have_mu = c.status.ok && std::isfinite(mu) && mu > 0;
   double largest_slope = 0;
-  for (const auto& row : measurements.rows) {
-    const double v = row[static_cast<std::size_t>(slope)];
-    if (std::isfinite(v)) largest_slope = std::max(largest_slope, v);
+  for (const auto& row : measurements) {
+    if (std::isfinite(row.slope)) largest_slope = std::max(largest_slope, row.slope);
   }
   // x from 0 to a quarter past the largest measured slope (short of mu, where the model
   // diverges), y from 0: the data and the fit where there is data.
@@ -311,8 +308,9 @@ std::vector<std::string> plot_table(const nlohmann::json& table, const std::stri
     data.point({x, v["mean"].get<double>(), error, n, static_cast<double>(row["count"].get<int>())});
   }
   if (data.points() == 0) {
-    throw std::runtime_error("no succeeded job has a value for " + value +
-                             " (e.g. ndt_bulk.c, ndt_bulk.mu, ndt_bulk_mu_fixed.c, ndt_surface.c0, layer.a, repose_slope)");
+    std::string known;
+    for (const auto& column : table_columns()) known += (known.empty() ? "" : ", ") + column.key;
+    throw std::runtime_error("no succeeded job has a value for " + value + " (e.g. " + known + ")");
   }
   data.save();
   const fs::path png = out / ("table_" + value + "_by_" + field + ".png");

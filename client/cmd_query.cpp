@@ -275,8 +275,8 @@ std::vector<std::string> left_out_notes(const nlohmann::json& table, Connection&
     return "NOT FITTED: the job stored no " + fit + " fit";
   };
   for (const auto& row : table["rows"]) {
-    for (const auto& column : table_columns()) {
-      if (column.key == "repose_slope") continue;
+    for (const auto& column : table_columns(table)) {
+      if (!column.fitted) continue;
       // A value no job of the row has: every job's fit failed.
       const nlohmann::json none = {{"left_out", nlohmann::json::array()}, {"failed", row["jobs"]}};
       const auto& value = row["values"].contains(column.key) ? row["values"][column.key] : none;
@@ -318,16 +318,17 @@ void print_table(const nlohmann::json& table, const std::vector<std::string>& no
   std::vector<std::string> header;
   for (const auto& field : table["by"]) header.push_back(field.get<std::string>());
   header.push_back("n");
-  for (const auto& column : table_columns()) header.push_back(column.title);
+  const auto columns = table_columns(table);
+  for (const auto& column : columns) header.push_back(column.title);
   cells.push_back(header);
   for (const auto& row : table["rows"]) {
     std::vector<std::string> line;
     for (const auto& field : table["by"]) line.push_back(row["key"][field.get<std::string>()].get<std::string>());
     const std::size_t jobs = row["count"].get<std::size_t>();
     line.push_back(std::to_string(jobs));
-    for (const auto& column : table_columns()) {
+    for (const auto& column : columns) {
       if (!row["values"].contains(column.key)) {
-        line.push_back(column.key == "repose_slope" ? "-" : "- [0/" + std::to_string(jobs) + "]");
+        line.push_back(column.fitted ? "- [0/" + std::to_string(jobs) + "]" : "-");
         continue;
       }
       line.push_back(table_cell(row["values"][column.key], jobs));

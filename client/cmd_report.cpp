@@ -13,6 +13,7 @@
 #include "client/study_plots.h"
 #include "client/study_table.h"
 #include "core/analysis/fits.h"
+#include "core/analysis/result_schema.h"
 #include "core/job/outputs.h"
 
 namespace pileflow::client {
@@ -29,7 +30,7 @@ struct JobData {
   std::int64_t id = 0;
   double v_vib_mm_s = std::nan("");
   double min_h_mm = 0.0;  // the job's own fits refuse thinner points (2 grain diameters)
-  Csv measurements;
+  std::vector<analysis::MeasurementRow> measurements;  // typed, as the store holds them
   std::optional<Csv> velocity_profiles;
 };
 
@@ -59,13 +60,12 @@ std::string shape(double mu) { return "x/(" + number(mu) + "**2-x**2)"; }
 
 // Whether the fits admit this row's velocity (analysis::refusal_of, as the job's own fits
 // and the table do; s >= mu is left to the curve).
-bool admitted(const JobData& job, const std::vector<double>& row, const char* velocity) {
-  const Csv& m = job.measurements;
+bool admitted(const JobData& job, const analysis::MeasurementRow& row, double analysis::MeasurementRow::*velocity) {
   analysis::TransportPoint p;
-  p.slope = at(row, m.column("slope"));
-  p.h_mm = at(row, m.column("h_mm"));
-  p.velocity_mm_s = at(row, m.column(velocity));
-  if (m.has("slope_window_lowest_h_mm")) p.slope_window_lowest_h_mm = at(row, m.column("slope_window_lowest_h_mm"));
+  p.slope = row.slope;
+  p.h_mm = row.h_mm;
+  p.velocity_mm_s = row.*velocity;
+  p.slope_window_lowest_h_mm = row.slope_window_lowest_h_mm;
   return !analysis::refusal_of(p, job.min_h_mm, std::nan(""));
 }
 
@@ -73,8 +73,8 @@ bool admitted(const JobData& job, const std::vector<double>& row, const char* ve
 // row, with a curve per condition: one PNG; skipped (with why) when there are no points.
 // With `velocity` named, rows the fits refuse for it are drawn apart, in grey.
 void slope_figure(const std::vector<Condition>& conditions, const fs::path& out, Report& report,
-                  const Figure& figure, const std::string& y_label, const char* velocity,
-                  const std::function<double(const JobData&, const std::vector<double>&, const Condition&)>& y,
+                  const Figure& figure, const std::string& y_label, double analysis::MeasurementRow::*velocity,
+                  const std::function<double(const JobData&, const analysis::MeasurementRow&, const Condition&)>& y,
                   const std::function<std::string(const Condition&)>& curve) {
   DataFile data(out / (fs::path(figure.file).stem().string() + ".dat"));
   DataFile refused(out / (fs::path(figure.file).stem().string() + "_refused.dat"));
@@ -84,9 +84,8 @@ void slope_figure(const std::vector<Condition>& conditions, const fs::path& out,
     const double mu = condition.value("mu");
     if (std::isfinite(mu)) mu_min = std::min(mu_min, mu);
     for (const auto& job : condition.jobs) {
-      const int slope = job.measurements.column("slope");
-      for (const auto& row : job.measurements.rows) {
-        const double s = at(row, slope);
+      for (const auto& row : job.measurements) {
+        const double s = row.slope;
         if (!(s > 0)) continue;
         const double value = y(job, row, condition);
         if (!std::isfinite(value)) continue;
@@ -149,11 +148,9 @@ void profile_figure(const std::vector<Condition>& conditions, const fs::path& ou
     if (count == kPanels) break;
     for (const auto& job : condition.jobs) {
       if (!job.velocity_profiles) continue;
-      const Csv& m = job.measurements;
-      const int t = m.column("t_s"), r = m.column("r_mm"), v_t0 = m.column("v_t0_mm_s"), h_s = m.column("h_s_mm");
-      std::vector<const std::vector<double>*> fitted;
-      for (const auto& row : m.rows) {
-        if (std::isfinite(at(row, v_t0)) && at(row, h_s) > 0) fitted.push_back(&row);
+      std::vector<const analysis::MeasurementRow*> fitted;
+      for (const auto& row : job.measurements) {
+        if (std::isfinite(row.v_t0_mm_s) && row.h_s_mm > 0) fitted.push_back(&row);
       }
       if (fitted.empty()) continue;
       const auto& chosen = *fitted[fitted.size() / 2];
@@ -163,22 +160,22 @@ void profile_figure(const std::vector<Condition>& conditions, const fs::path& ou
       // The profile at that radius whose window starts nearest the row's time.
       double best = std::nan("");
       for (const auto& row : p.rows) {
-        if (std::abs(at(row, pr) - at(chosen, r)) > 1e-6) continue;
-        if (!std::isfinite(best) || std::abs(at(row, pt) - at(chosen, t)) < std::abs(best - at(chosen, t))) best = at(row, pt);
+        if (std::abs(at(row, pr) - chosen.r_mm) > 1e-6) continue;
+        if (!std::isfinite(best) || std::abs(at(row, pt) - chosen.t_s) < std::abs(best - chosen.t_s)) best = at(row, pt);
       }
       if (!std::isfinite(best)) continue;
       data.next_block(condition.title);
       const std::size_t before = data.points();
       for (const auto& row : p.rows) {
-        if (std::abs(at(row, pr) - at(chosen, r)) <= 1e-6 && at(row, pt) == best) data.point({at(row, depth), at(row, velocity)});
+        if (std::abs(at(row, pr) - chosen.r_mm) <= 1e-6 && at(row, pt) == best) data.point({at(row, depth), at(row, velocity)});
       }
       if (data.points() == before) continue;
-      panels += "set title " + quoted(condition.title + ": job " + std::to_string(job.id) + ", r = " + label(at(chosen, r)) +
-                                      " mm, t = " + label(at(chosen, t)) + " s") +
+      panels += "set title " + quoted(condition.title + ": job " + std::to_string(job.id) + ", r = " + label(chosen.r_mm) +
+                                      " mm, t = " + label(chosen.t_s) + " s") +
                 "\nplot " + quoted(data.path().string()) + " index " + std::to_string(block++) +
-                " using 1:2 with points pt 7 title 'measured', " + number(at(chosen, v_t0)) + "*exp(-x/" +
-                number(at(chosen, h_s)) + ") with lines lw 2 title " +
-                quoted("fit: v_t0 " + label(at(chosen, v_t0)) + " mm/s, h_s " + label(at(chosen, h_s)) + " mm") +
+                " using 1:2 with points pt 7 title 'measured', " + number(chosen.v_t0_mm_s) + "*exp(-x/" +
+                number(chosen.h_s_mm) + ") with lines lw 2 title " +
+                quoted("fit: v_t0 " + label(chosen.v_t0_mm_s) + " mm/s, h_s " + label(chosen.h_s_mm) + " mm") +
                 "\n";
       ++count;
       break;
@@ -245,8 +242,8 @@ int write_report(const ReportOptions& options) {
       job.v_vib_mm_s = settings.v_vib_mm_s;
       job.min_h_mm = settings.min_h_grains * settings.grain_d_mm;
       const auto& files = reply.files();
-      if (auto m = files.find("measurements.csv"); m != files.end()) job.measurements = Csv::parse(m->second);
-      if (job.measurements.names.empty()) continue;  // nothing to draw (the table's note says so)
+      job.measurements = analysis::schema::from_table(reply.jobs(0).result().measurements());
+      if (job.measurements.empty()) continue;  // nothing to draw (the table's note says so)
       if (auto p = files.find("velocity_profiles.csv"); p != files.end()) job.velocity_profiles = Csv::parse(p->second);
       condition.jobs.push_back(std::move(job));
     }
@@ -254,14 +251,13 @@ int write_report(const ReportOptions& options) {
   }
 
   Report report;
-  auto column = [](const JobData& job, const char* name) { return job.measurements.column(name); };
   slope_figure(conditions, out, report,
                {"v_bar_vs_slope.png", "v_bar / v_vib against slope, every condition, with its fit c s/(mu² - s²)",
                 "Each job's depth-averaged velocity scaled by its v_vib = A 2 pi f; the lines are the NDT law with "
                 "each condition's c and the table's mu."},
-               "v_bar / v_vib", "v_bar_mm_s",
-               [&](const JobData& job, const std::vector<double>& row, const Condition&) {
-                 return at(row, column(job, "v_bar_mm_s")) / job.v_vib_mm_s;
+               "v_bar / v_vib", &analysis::MeasurementRow::v_bar_mm_s,
+               [&](const JobData& job, const analysis::MeasurementRow& row, const Condition&) {
+                 return row.v_bar_mm_s / job.v_vib_mm_s;
                },
                [](const Condition& c) {
                  return std::isfinite(c.value("c")) && std::isfinite(c.value("mu")) ? number(c.value("c")) + "*" + shape(c.value("mu"))
@@ -271,9 +267,9 @@ int write_report(const ReportOptions& options) {
                {"collapse.png", "v_bar / (c v_vib) against slope: the collapse onto s/(mu² - s²)",
                 "The same points divided by their condition's c as well: with one mu for all conditions they fall on "
                 "one curve, s/(mu² - s²)."},
-               "v_bar / (c v_vib)", "v_bar_mm_s",
-               [&](const JobData& job, const std::vector<double>& row, const Condition& condition) {
-                 return at(row, column(job, "v_bar_mm_s")) / (condition.value("c") * job.v_vib_mm_s);
+               "v_bar / (c v_vib)", &analysis::MeasurementRow::v_bar_mm_s,
+               [&](const JobData& job, const analysis::MeasurementRow& row, const Condition& condition) {
+                 return row.v_bar_mm_s / (condition.value("c") * job.v_vib_mm_s);
                },
                [](const Condition& c) { return std::isfinite(c.value("mu")) ? shape(c.value("mu")) : std::string(); });
   for (const auto& field : by) {
@@ -283,9 +279,9 @@ int write_report(const ReportOptions& options) {
   slope_figure(conditions, out, report,
                {"v_t0_vs_slope.png", "v_t0 / v_vib against slope, with c_0 s/(mu² - s²)",
                 "The surface velocity of the exponential fits, scaled by v_vib, and each condition's c_0 law."},
-               "v_t0 / v_vib", "v_t0_mm_s",
-               [&](const JobData& job, const std::vector<double>& row, const Condition&) {
-                 return at(row, column(job, "v_t0_mm_s")) / job.v_vib_mm_s;
+               "v_t0 / v_vib", &analysis::MeasurementRow::v_t0_mm_s,
+               [&](const JobData& job, const analysis::MeasurementRow& row, const Condition&) {
+                 return row.v_t0_mm_s / job.v_vib_mm_s;
                },
                [](const Condition& c) {
                  return std::isfinite(c.value("c0")) && std::isfinite(c.value("mu")) ? number(c.value("c0")) + "*" + shape(c.value("mu"))
@@ -295,8 +291,8 @@ int write_report(const ReportOptions& options) {
                {"h_s_over_h_vs_slope.png", "h_s / h against slope, with a s",
                 "The fluidised layer's share of the pile and each condition's fit h_s/h = a s."},
                "h_s / h", nullptr,
-               [&](const JobData& job, const std::vector<double>& row, const Condition&) {
-                 return at(row, column(job, "h_s_mm")) / at(row, column(job, "h_mm"));
+               [&](const JobData&, const analysis::MeasurementRow& row, const Condition&) {
+                 return row.h_s_mm / row.h_mm;
                },
                [](const Condition& c) { return std::isfinite(c.value("a")) ? number(c.value("a")) + "*x" : std::string(); });
   profile_figure(conditions, out, report);

@@ -2,6 +2,7 @@
 
 #include <algorithm>
 
+#include "core/analysis/result_schema.h"
 #include "core/job/run.h"
 #include "core/job/spec.h"
 #include "proto/protocol.h"
@@ -158,6 +159,13 @@ void export_files(HandlerContext& context, const proto::ExportRequest& request, 
     (*reply.mutable_files())["provenance.json"] = job::provenance_json(job.result().provenance()).dump(2) + "\n";
   }
   *reply.add_jobs() = job;
+  // The typed measurement rows as the store holds them, for plot and report.
+  if (!request.snapshots() && !request.lammps()) {
+    const auto rows = context.store.measurements({job.id()});
+    if (auto it = rows.find(job.id()); it != rows.end()) {
+      *reply.mutable_jobs(0)->mutable_result()->mutable_measurements() = analysis::schema::to_table(it->second);
+    }
+  }
 }
 
 Caller identify(const HandlerContext& context, const proto::Request& request, const Caller& authenticated) {

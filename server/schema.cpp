@@ -1,7 +1,10 @@
 #include "server/schema.h"
 
 #include <array>
+#include <set>
 #include <string>
+
+#include "core/analysis/result_schema.h"
 
 namespace pileflow::server {
 namespace {
@@ -111,6 +114,18 @@ CREATE INDEX submit_requests_by_age ON submit_requests(created_unix);
 ALTER TABLE measurements ADD COLUMN v_t0_err_mm_s REAL;
 ALTER TABLE measurements ADD COLUMN slope_window_lowest_h_mm REAL;
 )sql",
+    // 4 -> 5: per-job scalars by name (core/analysis/result_schema.h), so that a new one
+    // needs no column of its own; the repose slope of every stored result is copied in.
+    // Measurement columns are reconciled with the schema on every open (below), not here.
+    R"sql(
+CREATE TABLE scalars (
+  job_id INTEGER NOT NULL REFERENCES results(job_id),
+  name TEXT NOT NULL,
+  value REAL,
+  PRIMARY KEY (job_id, name)
+);
+INSERT INTO scalars (job_id, name, value) SELECT job_id, 'repose_slope', repose_slope FROM results;
+)sql",
 };
 
 int user_version(Database& db) {
@@ -135,6 +150,22 @@ void migrate(Database& db) {
     db.exec("PRAGMA user_version = " + std::to_string(version + 1));
     transaction.commit();
   }
+  reconcile_measurement_columns(db);
+}
+
+void reconcile_measurement_columns(Database& db) {
+  std::set<std::string> present;
+  {
+    auto info = db.prepare("PRAGMA table_info(measurements)");
+    while (info.step()) present.insert(info.column_text(1));
+  }
+  Transaction transaction(db);
+  for (const auto& column : analysis::schema::measurement_columns()) {
+    const std::string name(column.name);
+    if (present.count(name)) continue;
+    db.exec("ALTER TABLE measurements ADD COLUMN \"" + name + "\" REAL");
+  }
+  transaction.commit();
 }
 
 }  // namespace pileflow::server

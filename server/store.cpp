@@ -6,6 +6,7 @@
 
 #include <nlohmann/json.hpp>
 
+#include "core/analysis/result_schema.h"
 #include "core/job/spec.h"
 #include "core/util/build_info.h"
 #include "proto/protocol.h"
@@ -37,63 +38,33 @@ proto::JobInfo read_job(const Statement& row) {
   return info;
 }
 
-// Binds a CSV cell: empty, nan and inf become NULL (SQLite has no NaN).
-void bind_cell(Statement& statement, int index, const std::string& cell) {
-  char* end = nullptr;
-  const double value = std::strtod(cell.c_str(), &end);
-  if (cell.empty() || end == cell.c_str() || !std::isfinite(value)) {
-    statement.bind_null(index);
-  } else {
-    statement.bind(index, value);
-  }
-}
-
-std::vector<std::string> split_csv_line(const std::string& line) {
-  std::vector<std::string> cells;
-  std::stringstream in(line);
-  std::string cell;
-  while (std::getline(in, cell, ',')) cells.push_back(cell);
-  return cells;
-}
-
-// measurements.csv into typed rows, by column name, so a reordered or extended file
-// still lands in the right columns.
-void insert_measurements(Database& db, std::int64_t job_id, const std::string& csv) {
-  static const std::vector<std::string> kColumns = {"t_s",        "r_mm",        "h_mm",     "slope",
-                                                    "q_mm2_s",    "v_bar_mm_s",  "v_t0_mm_s", "h_s_mm",
-                                                    "v_t0_err_mm_s", "slope_window_lowest_h_mm"};
-  std::stringstream in(csv);
-  std::string line;
-  if (!std::getline(in, line)) return;
-  const auto header = split_csv_line(line);
-  std::vector<int> source(kColumns.size(), -1);
-  for (std::size_t c = 0; c < kColumns.size(); ++c) {
-    for (std::size_t h = 0; h < header.size(); ++h) {
-      if (header[h] == kColumns[c]) source[c] = static_cast<int>(h);
-    }
-  }
-  auto insert = db.prepare(
-      "INSERT INTO measurements (job_id, t_s, r_mm, h_mm, slope, q_mm2_s, v_bar_mm_s, v_t0_mm_s, h_s_mm, "
-      "v_t0_err_mm_s, slope_window_lowest_h_mm) VALUES (?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?)");
-  while (std::getline(in, line)) {
-    if (line.empty()) continue;
-    const auto cells = split_csv_line(line);
-    insert.bind(1, job_id);
-    for (std::size_t c = 0; c < kColumns.size(); ++c) {
-      const int s = source[c];
-      bind_cell(insert, static_cast<int>(c) + 2,
-                s >= 0 && static_cast<std::size_t>(s) < cells.size() ? cells[static_cast<std::size_t>(s)] : "");
-    }
-    insert.run();
-  }
-}
-
 void bind_finite(Statement& statement, int index, double value) {
   if (std::isfinite(value)) {
     statement.bind(index, value);
   } else {
     statement.bind_null(index);
   }
+}
+
+// The rows into the measurements table, every column of the schema by name.
+void insert_measurements(Database& db, std::int64_t job_id, const std::vector<analysis::MeasurementRow>& rows) {
+  const auto& columns = analysis::schema::measurement_columns();
+  std::string names = "job_id", marks = "?";
+  for (const auto& column : columns) names += ", \"" + std::string(column.name) + "\"", marks += ", ?";
+  auto insert = db.prepare("INSERT INTO measurements (" + names + ") VALUES (" + marks + ")");
+  for (const auto& row : rows) {
+    insert.bind(1, job_id);
+    for (std::size_t c = 0; c < columns.size(); ++c) bind_finite(insert, static_cast<int>(c) + 2, row.*columns[c].member);
+    insert.run();
+  }
+}
+
+// A result's measurement rows: its typed table, or for a result from a worker of an older
+// build (no table), its measurements.csv.
+std::vector<analysis::MeasurementRow> measurement_rows(const job::Output& output) {
+  if (output.result.measurements().columns_size() > 0) return analysis::schema::from_table(output.result.measurements());
+  if (auto m = output.files.find("measurements.csv"); m != output.files.end()) return analysis::schema::from_csv(m->second);
+  return {};
 }
 
 }  // namespace
@@ -341,6 +312,10 @@ void Store::finish_succeeded(std::int64_t id, const job::Output& output) {
   proto::Result result = output.result;
   result.set_job_id(id);
   if (result.summary_json().empty()) result.set_summary_json(output.summary.dump());
+  // The rows live in the measurements table, not twice.
+  result.clear_measurements();
+  // A result from a worker of an older build carries no scalars but its repose slope.
+  if (result.scalars().empty()) (*result.mutable_scalars())["repose_slope"] = result.repose_slope();
   std::string bytes;
   result.SerializeToString(&bytes);
   auto insert = db_.prepare(
@@ -371,8 +346,12 @@ void Store::finish_succeeded(std::int64_t id, const job::Output& output) {
       fit.run();
     }
   }
-  if (auto m = output.files.find("measurements.csv"); m != output.files.end()) {
-    insert_measurements(db_, id, m->second);
+  insert_measurements(db_, id, measurement_rows(output));
+  auto scalar = db_.prepare("INSERT INTO scalars (job_id, name, value) VALUES (?, ?, ?)");
+  for (const auto& [name, value] : result.scalars()) {
+    scalar.bind(1, id).bind(2, name);
+    bind_finite(scalar, 3, value);
+    scalar.run();
   }
   auto file = db_.prepare("INSERT INTO result_files (job_id, name, content) VALUES (?, ?, ?)");
   for (const auto& [name, content] : output.files) {
@@ -472,6 +451,13 @@ void Store::load_fit_rows_locked(const std::vector<std::int64_t>& missing) {
       "LEFT JOIN fits f ON f.job_id = j.id AND f.value IS NOT NULL "
       "WHERE j.state = 'succeeded' AND j.id >= ?1 ORDER BY j.id");
   select.bind(1, missing.front());
+  // The per-job scalars, by name, beside the fits (a scalar has no fit quality).
+  std::map<std::int64_t, std::map<std::string, double>> scalars;
+  {
+    auto by_job = db_.prepare("SELECT job_id, name, value FROM scalars WHERE job_id >= ?1 AND value IS NOT NULL");
+    by_job.bind(1, missing.front());
+    while (by_job.step()) scalars[by_job.column_int(0)][by_job.column_text(1)] = by_job.column_double(2);
+  }
   std::shared_ptr<FitRow> row;
   auto keep = [&] {
     if (row) fit_rows_.emplace(row->job_id, std::move(row));
@@ -484,6 +470,7 @@ void Store::load_fit_rows_locked(const std::vector<std::int64_t>& missing) {
       row->job_id = id;
       row->spec.ParseFromString(select.column_blob(1));
       row->repose_slope = select.column_is_null(2) ? std::nan("") : select.column_double(2);
+      if (auto it = scalars.find(id); it != scalars.end()) row->values = it->second;
     }
     if (!select.column_is_null(3)) {
       const std::string key = select.column_text(3) + "." + select.column_text(4);
@@ -499,20 +486,20 @@ void Store::load_fit_rows_locked(const std::vector<std::int64_t>& missing) {
 std::map<std::int64_t, std::vector<analysis::MeasurementRow>> Store::measurements(
     const std::vector<std::int64_t>& job_ids) {
   std::lock_guard lock(mutex_);
-  auto select = db_.prepare(
-      "SELECT t_s, r_mm, h_mm, slope, q_mm2_s, v_bar_mm_s, v_t0_mm_s, h_s_mm, v_t0_err_mm_s, "
-      "slope_window_lowest_h_mm FROM measurements "
-      "WHERE job_id = ? ORDER BY rowid");
+  const auto& columns = analysis::schema::measurement_columns();
+  std::string names;
+  for (const auto& column : columns) names += (names.empty() ? "\"" : ", \"") + std::string(column.name) + "\"";
+  auto select = db_.prepare("SELECT " + names + " FROM measurements WHERE job_id = ? ORDER BY rowid");
   std::map<std::int64_t, std::vector<analysis::MeasurementRow>> out;
   for (const std::int64_t id : job_ids) {
     select.reset();
     select.bind(1, id);
-    auto cell = [&](int column) { return select.column_is_null(column) ? analysis::not_available : select.column_double(column); };
     while (select.step()) {
       analysis::MeasurementRow row;
-      row.t_s = cell(0), row.r_mm = cell(1), row.h_mm = cell(2), row.slope = cell(3), row.q_mm2_s = cell(4);
-      row.v_bar_mm_s = cell(5), row.v_t0_mm_s = cell(6), row.h_s_mm = cell(7);
-      row.v_t0_err_mm_s = cell(8), row.slope_window_lowest_h_mm = cell(9);
+      for (std::size_t c = 0; c < columns.size(); ++c) {
+        const int i = static_cast<int>(c);
+        row.*columns[c].member = select.column_is_null(i) ? analysis::not_available : select.column_double(i);
+      }
       out[id].push_back(row);
     }
   }

@@ -44,7 +44,9 @@ struct FitRow {
   std::int64_t job_id = 0;
   proto::JobSpec spec;
   double repose_slope = 0;
-  std::map<std::string, double> values;  // "ndt_bulk.c" -> value
+  // Fitted parameters ("ndt_bulk.c") and per-job scalars ("repose_slope") by name
+  // (core/analysis/result_schema.h).
+  std::map<std::string, double> values;
   // Per value, its fit's standard error and R² (NaN where not stored): the table says
   // how sure each number is and leaves out fits that explain less than nothing.
   struct Quality {

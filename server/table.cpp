@@ -127,11 +127,6 @@ nlohmann::json fit_table(const std::vector<std::shared_ptr<const FitRow>>& rows,
         accumulator.r_squared_min = quality.r_squared;
       }
     }
-    if (std::isfinite(row.repose_slope)) {
-      group.values["repose_slope"].samples.push_back(row.repose_slope);
-      group.values["repose_slope"].with_poor.push_back(row.repose_slope);
-      group.values["repose_slope"].averaged.push_back(row.job_id);
-    }
   }
   nlohmann::json out = {{"by", by}, {"rows", nlohmann::json::array()}};
   for (const auto& [key, group] : groups) {

@@ -3,6 +3,7 @@
 #include <cmath>
 
 #include "core/analysis/number_text.h"
+#include "core/analysis/result_schema.h"
 #include "core/util/json_number.h"
 
 namespace pileflow::analysis {
@@ -29,14 +30,7 @@ std::string profiles_csv(const ProfileSeries& series, LabHeader header) {
   return write_lab_profiles(LabProfiles{header, series});
 }
 
-std::string measurements_csv(const std::vector<MeasurementRow>& rows) {
-  std::string out = "t_s,r_mm,h_mm,slope,q_mm2_s,v_bar_mm_s,v_t0_mm_s,h_s_mm,v_t0_err_mm_s,slope_window_lowest_h_mm\n";
-  for (const auto& r : rows) {
-    out += join({r.t_s, r.r_mm, r.h_mm, r.slope, r.q_mm2_s, r.v_bar_mm_s, r.v_t0_mm_s, r.h_s_mm, r.v_t0_err_mm_s,
-                 r.slope_window_lowest_h_mm});
-  }
-  return out;
-}
+std::string measurements_csv(const std::vector<MeasurementRow>& rows) { return schema::to_csv(rows); }
 
 std::string velocity_profiles_csv(const std::vector<VelocityProfile>& profiles) {
   std::string out = "t_a_s,t_b_s,r_mm,h_mm,depth_mm,v_mm_s,v_err_mm_s,grains\n";

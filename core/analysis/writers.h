@@ -18,9 +18,8 @@ namespace pileflow::analysis {
 // series' grid; the rest of `header` (frame rate, amplitude, ...) is written as given.
 std::string profiles_csv(const ProfileSeries& series, LabHeader header);
 
-// measurements.csv: header t_s,r_mm,h_mm,slope,q_mm2_s,v_bar_mm_s,v_t0_mm_s,h_s_mm,
-// v_t0_err_mm_s,slope_window_lowest_h_mm; NaN
-// where a value is unavailable.
+// measurements.csv: the columns of schema::measurement_columns() (result_schema.h) in
+// order; NaN where a value is unavailable.
 std::string measurements_csv(const std::vector<MeasurementRow>& rows);
 
 // velocity_profiles.csv: t_a_s,t_b_s,r_mm,h_mm,depth_mm,v_mm_s,v_err_mm_s,grains.

@@ -3,6 +3,7 @@
 #include <cmath>
 #include <numbers>
 
+#include "core/analysis/result_schema.h"
 #include "core/analysis/writers.h"
 #include "core/job/dem_job.h"
 #include "core/job/spec.h"
@@ -62,6 +63,8 @@ void fill_outputs(const proto::JobSpec& spec, const analysis::ProfileSeries& ser
   out.files["velocity_profiles.csv"] = analysis::velocity_profiles_csv(analysis.velocity_profiles);
   out.files["fits.json"] = analysis::fits_json(analysis).dump(2) + "\n";
   analysis::fill_fits(analysis, r);
+  *r.mutable_measurements() = analysis::schema::to_table(analysis.measurements);
+  analysis::schema::fill_scalars({spec, r, analysis}, r);
 
   // Fitted values by parameter name, null where a fit gave none.
   json fit_values = json::object();
@@ -93,6 +96,7 @@ void fill_outputs(const proto::JobSpec& spec, const analysis::ProfileSeries& ser
   s["state_hash"] = r.state_hash();
   s["v_vib_mm_s"] = v_vib_mm_s(spec);
   s["fits"] = fit_values;
+  s["scalars"] = analysis::schema::scalars_json(r);
   json files = json::array();
   for (const auto& [name, content] : out.files) files.push_back(name);
   s["files"] = files;

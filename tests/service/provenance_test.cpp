@@ -53,7 +53,7 @@ std::int64_t run_to_success(Store& store, const proto::JobSpec& spec, bool force
 
 // Turns a current store back into the layout of schema 1: results without the provenance
 // columns, result blobs without provenance, no submit_requests table, measurements without
-// the two schema-4 columns, user_version 1.
+// the two schema-4 columns, no scalars table (schema 5), user_version 1.
 void downgrade_to_schema_1(const std::filesystem::path& path) {
   Database db(path.string());
   std::vector<std::pair<std::int64_t, std::string>> blobs;
@@ -78,6 +78,7 @@ void downgrade_to_schema_1(const std::filesystem::path& path) {
   for (const char* column : {"v_t0_err_mm_s", "slope_window_lowest_h_mm"}) {  // schema 4
     db.exec(std::string("ALTER TABLE measurements DROP COLUMN ") + column);
   }
+  db.exec("DROP TABLE scalars");  // schema 5
   db.exec("PRAGMA user_version = 1");
 }
 
