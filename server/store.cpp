@@ -473,7 +473,7 @@ void Store::load_fit_rows_locked(const std::vector<std::int64_t>& missing) {
       if (auto it = scalars.find(id); it != scalars.end()) row->values = it->second;
     }
     if (!select.column_is_null(3)) {
-      const std::string key = select.column_text(3) + "." + select.column_text(4);
+      const std::string key = analysis::schema::fit_key(select.column_text(3), select.column_text(4));
       row->values[key] = select.column_double(5);
       auto& quality = row->quality[key];
       if (!select.column_is_null(6)) quality.std_error = select.column_double(6);

@@ -1,5 +1,6 @@
 #pragma once
 // The table of SPEC §7 at the analysis points (r, t_n) and the fits of SPEC §8 over it.
+#include <array>
 #include <limits>
 #include <string>
 #include <vector>
@@ -57,6 +58,8 @@ struct FitSet {
   FitResult ndt_bulk_mu_fixed;  // c with mu = repose slope
   FitResult ndt_surface;        // c0 with mu from ndt_bulk (or the repose slope, see note)
   FitResult layer;              // a
+  // The four in this order, for everything that writes or sends each of them.
+  std::array<const FitResult*, 4> all() const { return {&ndt_bulk, &ndt_bulk_mu_fixed, &ndt_surface, &layer}; }
 };
 
 struct FitOptions {

@@ -28,7 +28,7 @@ ReplicateSummary combine_replicates(const std::vector<AnalysisResult>& replicate
   std::map<std::string, std::map<std::string, std::vector<double>>> values;
   std::vector<MeasurementRow> pooled_rows;
   for (const auto& run : replicates) {
-    for (const FitResult* fit : {&run.fits.ndt_bulk, &run.fits.ndt_bulk_mu_fixed, &run.fits.ndt_surface, &run.fits.layer}) {
+    for (const FitResult* fit : run.fits.all()) {
       auto& by_parameter = values[fit->name];
       for (const auto& p : fit->parameters) by_parameter[p.name].push_back(fit->ok ? p.value : not_available);
     }

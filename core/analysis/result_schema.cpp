@@ -69,6 +69,13 @@ const std::vector<FitParameter>& fit_parameters() {
   return parameters;
 }
 
+std::string fit_key(std::string_view fit, std::string_view parameter) {
+  std::string key(fit);
+  key += '.';
+  key += parameter;
+  return key;
+}
+
 const std::vector<JobScalar>& job_scalars() {
   static const std::vector<JobScalar> scalars = {
       {"repose_slope", "repose", "1", "slope of the settled pile before shaking (measured, not fitted)",

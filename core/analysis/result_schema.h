@@ -44,6 +44,8 @@ struct FitParameter {
   std::string_view meaning;
 };
 const std::vector<FitParameter>& fit_parameters();
+// "fit.parameter": how the store, the table and its JSON name a fitted value.
+std::string fit_key(std::string_view fit, std::string_view parameter);
 
 // What a per-job scalar may be computed from: the finished job's spec, its result's run
 // numbers (repose slope, grains, steps, ...) and its analysis.

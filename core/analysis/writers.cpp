@@ -75,8 +75,7 @@ nlohmann::json fit_json(const FitResult& fit, const std::vector<MeasurementRow>&
 nlohmann::json fits_json(const AnalysisResult& result) {
   nlohmann::json j;
   const auto& rows = result.measurements;
-  for (const FitResult* fit : {&result.fits.ndt_bulk, &result.fits.ndt_bulk_mu_fixed, &result.fits.ndt_surface,
-                               &result.fits.layer}) {
+  for (const FitResult* fit : result.fits.all()) {
     j["fits"][fit->name] = fit_json(*fit, rows);
   }
   nlohmann::json consistency = nlohmann::json::array();
@@ -106,8 +105,7 @@ nlohmann::json replicates_json(const ReplicateSummary& summary) {
       j["spread"][fit_name][parameter] = {{"mean", util::number_or_null(s.mean)}, {"sd", util::number_or_null(s.sd)}, {"se", util::number_or_null(s.se)}, {"n", s.n}};
     }
   }
-  for (const FitResult* fit : {&summary.pooled.ndt_bulk, &summary.pooled.ndt_bulk_mu_fixed, &summary.pooled.ndt_surface,
-                               &summary.pooled.layer}) {
+  for (const FitResult* fit : summary.pooled.all()) {
     j["pooled"][fit->name] = fit_json(*fit, {});
   }
   return j;
@@ -131,8 +129,7 @@ proto::Fit to_proto(const FitResult& fit, const std::vector<MeasurementRow>& row
 }
 
 void fill_fits(const AnalysisResult& analysis, proto::Result& result) {
-  for (const FitResult* fit : {&analysis.fits.ndt_bulk, &analysis.fits.ndt_bulk_mu_fixed, &analysis.fits.ndt_surface,
-                               &analysis.fits.layer}) {
+  for (const FitResult* fit : analysis.fits.all()) {
     *result.add_fits() = to_proto(*fit, analysis.measurements);
   }
 }

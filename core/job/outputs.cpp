@@ -68,8 +68,7 @@ void fill_outputs(const proto::JobSpec& spec, const analysis::ProfileSeries& ser
 
   // Fitted values by parameter name, null where a fit gave none.
   json fit_values = json::object();
-  for (const analysis::FitResult* fit : {&analysis.fits.ndt_bulk, &analysis.fits.ndt_bulk_mu_fixed,
-                                         &analysis.fits.ndt_surface, &analysis.fits.layer}) {
+  for (const analysis::FitResult* fit : analysis.fits.all()) {
     const std::string suffix = fit == &analysis.fits.ndt_bulk_mu_fixed ? "_mu_fixed" : "";
     for (const auto& p : fit->parameters) {
       fit_values[p.name + suffix] = util::number_or_null(fit->ok ? p.value : NAN);

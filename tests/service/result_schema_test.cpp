@@ -2,6 +2,7 @@
 // behind the CSV, the proto table, the store's columns, inserts and reads; per-job scalars
 // that reach the store, `pileflow table` and `pileflow export` with no change to any of
 // them; and the migration of a store written by the release before this schema.
+#include <algorithm>
 #include <cmath>
 #include <filesystem>
 #include <fstream>
@@ -170,6 +171,15 @@ TEST(ResultSchema, ANewPerJobScalarReachesTheStoreTheTableAndExport) {
       proto::JobSpec spec = tiny_spec();
       spec.set_seed(static_cast<std::uint64_t>(seed));
       job::Output output = job::run(spec, {}, {});  // a real job of the core
+      // Every parameter the core fits is one the schema names (the table's columns).
+      for (const auto& fit : output.result.fits()) {
+        for (const auto& parameter : fit.parameters()) {
+          const std::string key = schema::fit_key(fit.name(), parameter.name());
+          const auto& known = schema::fit_parameters();
+          EXPECT_TRUE(std::any_of(known.begin(), known.end(), [&](const auto& p) { return p.key == key; })) << key;
+        }
+      }
+      EXPECT_EQ(output.result.scalars().size(), schema::job_scalars().size());
       analysis::AnalysisResult analysis;
       analysis.measurements = schema::from_table(output.result.measurements());
       schema::fill_scalars({spec, output.result, analysis}, output.result, scalars);
