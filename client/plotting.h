@@ -11,6 +11,7 @@
 #include <vector>
 
 #include "client/cmd_common.h"
+#include "core/util/csv.h"
 
 namespace pileflow::client {
 
@@ -26,22 +27,14 @@ struct Csv {
     Csv csv;
     std::stringstream in(text);
     std::string line;
-    auto split = [](const std::string& l) {
-      std::vector<std::string> cells;
-      std::stringstream s(l);
-      std::string cell;
-      while (std::getline(s, cell, ',')) cells.push_back(cell);
-      if (!l.empty() && l.back() == ',') cells.emplace_back();
-      return cells;
-    };
     while (std::getline(in, line)) {
       if (line.empty() || line[0] == '#') continue;
       if (csv.names.empty()) {
-        csv.names = split(line);
+        csv.names = util::split_csv_line(line);
         continue;
       }
       std::vector<double> row;
-      for (const auto& cell : split(line)) {
+      for (const auto& cell : util::split_csv_line(line)) {
         char* end = nullptr;
         const double v = std::strtod(cell.c_str(), &end);
         row.push_back(cell.empty() || *end != '\0' ? std::nan("") : v);

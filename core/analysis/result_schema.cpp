@@ -5,21 +5,13 @@
 #include <sstream>
 
 #include "core/analysis/number_text.h"
+#include "core/util/csv.h"
 #include "core/util/json_number.h"
 
 namespace pileflow::analysis::schema {
 namespace {
 
 constexpr double nan = std::numeric_limits<double>::quiet_NaN();
-
-std::vector<std::string> split(const std::string& line) {
-  std::vector<std::string> cells;
-  std::stringstream in(line);
-  std::string cell;
-  while (std::getline(in, cell, ',')) cells.push_back(cell);
-  if (!line.empty() && line.back() == ',') cells.emplace_back();
-  return cells;
-}
 
 double cell_value(const std::string& cell) {
   char* end = nullptr;
@@ -147,7 +139,7 @@ std::vector<MeasurementRow> from_csv(const std::string& text) {
   while (std::getline(in, line)) {
     if (!line.empty() && line.back() == '\r') line.pop_back();
     if (line.empty() || line[0] == '#') continue;
-    const auto cells = split(line);
+    const auto cells = util::split_csv_line(line);
     if (header) {
       source = column_sources(cells);
       header = false;

@@ -12,6 +12,7 @@
 #include "core/dem/contact_law.h"
 #include "core/job/spec.h"
 #include "core/units/units.h"
+#include "core/util/csv.h"
 
 namespace pileflow::job {
 namespace {
@@ -33,15 +34,6 @@ std::string label_of(const MeasuredFidelity& f) {
   const auto plus = text.find("e+0");
   const std::string kn_text = plus == std::string::npos ? text : text.substr(0, plus) + "e" + text.substr(plus + 3);
   return "dem dt=t_col/" + short_number(f.dt_fraction) + " kn=" + kn_text;
-}
-
-std::vector<std::string> split_csv(const std::string& line) {
-  std::vector<std::string> cells;
-  std::stringstream in(line);
-  std::string cell;
-  while (std::getline(in, cell, ',')) cells.push_back(cell);
-  if (!line.empty() && line.back() == ',') cells.emplace_back();
-  return cells;
 }
 
 double csv_number(const std::string& text) {
@@ -142,7 +134,7 @@ PlanModel plan_model_from_csv(const std::string& csv) {
   while (std::getline(in, line)) {
     ++line_number;
     if (line.empty() || line[0] == '#') continue;
-    const auto cells = split_csv(line);
+    const auto cells = util::split_csv_line(line);
     if (column.empty()) {
       for (std::size_t i = 0; i < cells.size(); ++i) column[cells[i]] = i;
       for (const char* needed : {"model", "dimension", "dt_fraction", "stiffness_kn", "cells", "ndt_dt_ms", "runs",
