@@ -246,7 +246,8 @@ TEST_F(StudyTable, RefusalsGiveMessagesNotNumbers) {
   // Every point at s >= mu: no admissible point, a note instead of c.
   const auto steep = daemon_->client({"table", "--by", "amplitude_mm", "--mu", "0.02", "--preset", "small-2d", "--json"});
   ASSERT_EQ(steep.exit_code, 0) << steep.err;
-  for (const auto& row : steep.json()["rows"]) {
+  const auto steep_table = steep.json();  // held: a range over a temporary's member would dangle
+  for (const auto& row : steep_table["rows"]) {
     EXPECT_TRUE(row["c"].is_null());
     EXPECT_NE(row["note"].get<std::string>().find("no admissible point, every point has s >= mu = 0.02"),
               std::string::npos)
