@@ -155,6 +155,30 @@ std::vector<TableColumn> table_columns(const nlohmann::json& table) {
   return columns;
 }
 
+std::size_t display_width(const std::string& s) {
+  std::size_t n = 0;
+  for (unsigned char c : s) n += (c & 0xC0) != 0x80 ? 1 : 0;  // UTF-8: count code points (±, ²)
+  return n;
+}
+
+void print_aligned(const std::vector<std::vector<std::string>>& lines) {
+  std::vector<std::size_t> width;
+  for (const auto& line : lines) {
+    if (width.size() < line.size()) width.resize(line.size(), 0);
+    for (std::size_t i = 0; i < line.size(); ++i) width[i] = std::max(width[i], display_width(line[i]));
+  }
+  for (const auto& line : lines) {
+    for (std::size_t i = 0; i < line.size(); ++i) {
+      std::cout << line[i] << std::string(width[i] - display_width(line[i]) + 2, ' ');
+    }
+    std::cout << "\n";
+  }
+}
+
+std::string legend_line(const std::string& title, const std::string& meaning) {
+  return "  " + title + std::string(11 - std::min<std::size_t>(10, display_width(title)), ' ') + meaning + "\n";
+}
+
 nlohmann::json table_with_choice(nlohmann::json table, bool include_poor_fits) {
   table["include_poor_fits"] = include_poor_fits;
   if (!include_poor_fits) return table;

@@ -64,6 +64,12 @@ struct TableColumn {
 const std::vector<TableColumn>& table_columns();
 // The schema's columns and then any other value the table holds, under its own name.
 std::vector<TableColumn> table_columns(const nlohmann::json& table);
+// Printed width of a cell: UTF-8 code points (±, ²), not bytes.
+std::size_t display_width(const std::string& s);
+// Rows of cells to stdout, each column padded to its widest cell plus two spaces.
+void print_aligned(const std::vector<std::vector<std::string>>& lines);
+// "  TITLE      MEANING\n": a legend line, the title padded to 11 columns.
+std::string legend_line(const std::string& title, const std::string& meaning);
 // The table JSON with every value's mean, sd and n replaced by its with_poor_fits ones
 // (fits with R² < 0 averaged in too) where include_poor_fits.
 nlohmann::json table_with_choice(nlohmann::json table, bool include_poor_fits);

@@ -238,12 +238,6 @@ struct TableOptions {
   bool include_poor_fits = false;
 };
 
-std::size_t display_width(const std::string& s) {
-  std::size_t n = 0;
-  for (unsigned char c : s) n += (c & 0xC0) != 0x80 ? 1 : 0;  // UTF-8: count code points (±, ²)
-  return n;
-}
-
 // One table cell: "mean ± sd [n]" over several fits, "value ± err* [1]" for one (its own
 // standard error), "[n/N]" where fewer than the group's N jobs gave a value, "-" for none.
 std::string table_cell(const nlohmann::json& value, std::size_t jobs) {
@@ -303,8 +297,7 @@ std::vector<std::string> left_out_notes(const nlohmann::json& table, Connection&
 std::string table_legend() {
   std::string text = "Columns:\n  n          succeeded jobs in the row\n";
   for (const auto& column : table_columns()) {
-    text += "  " + column.title + std::string(11 - std::min<std::size_t>(10, column.title.size()), ' ') +
-            column.meaning + " (" + column.key + ")\n";
+    text += legend_line(column.title, column.meaning + " (" + column.key + ")");
   }
   text +=
       "Cells: mean ± sd [k] over the k fits averaged (replicates); value ± err* [1]: a single fit and its own\n"
@@ -335,20 +328,11 @@ void print_table(const nlohmann::json& table, const std::vector<std::string>& no
     }
     cells.push_back(line);
   }
-  std::vector<std::size_t> width(header.size(), 0);
-  for (const auto& line : cells) {
-    for (std::size_t i = 0; i < line.size(); ++i) width[i] = std::max(width[i], display_width(line[i]));
-  }
   if (table["by"].empty() && !table["rows"].empty()) {
     std::cout << "all " << table["rows"][0]["count"].get<std::size_t>()
               << " succeeded jobs averaged in one row (--by FIELD[,FIELD] groups them, e.g. --by restitution)\n";
   }
-  for (const auto& line : cells) {
-    for (std::size_t i = 0; i < line.size(); ++i) {
-      std::cout << line[i] << std::string(width[i] - display_width(line[i]) + 2, ' ');
-    }
-    std::cout << "\n";
-  }
+  print_aligned(cells);
   if (table["rows"].empty()) {
     std::cout << "(no succeeded jobs yet)\n";
     return;

@@ -4,6 +4,8 @@
 #include <cstdio>
 #include <iostream>
 
+#include "client/cmd_common.h"
+
 namespace pileflow::client {
 namespace {
 
@@ -15,12 +17,6 @@ std::string number(double value, int digits) {
 
 std::string number_or_dash(const nlohmann::json& value, int digits) {
   return value.is_number() ? number(value.get<double>(), digits) : "-";
-}
-
-std::size_t display_width(const std::string& s) {
-  std::size_t n = 0;
-  for (unsigned char c : s) n += (c & 0xC0) != 0x80 ? 1 : 0;  // UTF-8 code points (±)
-  return n;
 }
 
 // The per-job fits' "mean ± sd [n]" of one value, as the plain table shows it.
@@ -126,8 +122,7 @@ std::string study_legend() {
   std::string text = "Columns:\n  n jobs     the group's succeeded jobs\n"
                      "  n points   v_bar points admitted to the group's fit of c\n";
   for (const auto& value : study_values()) {
-    text += "  " + value.title + std::string(11 - std::min<std::size_t>(10, display_width(value.title)), ' ') +
-            value.meaning + "\n";
+    text += legend_line(value.title, value.meaning);
   }
   text +=
       "  corr(c,mu) correlation of c and mu in the group's free fit\n"
@@ -140,17 +135,7 @@ std::string study_legend() {
 void print_study_table(const nlohmann::json& table) {
   std::cout << study_mu_line(table) << "\nreference slope for v_bar_ref: "
             << number(table["reference_slope"].get<double>(), 4) << "\n\n";
-  const auto lines = cells_of(table, 4);
-  std::vector<std::size_t> width(lines[0].size(), 0);
-  for (const auto& line : lines) {
-    for (std::size_t i = 0; i < line.size(); ++i) width[i] = std::max(width[i], display_width(line[i]));
-  }
-  for (const auto& line : lines) {
-    for (std::size_t i = 0; i < line.size(); ++i) {
-      std::cout << line[i] << std::string(width[i] - display_width(line[i]) + 2, ' ');
-    }
-    std::cout << "\n";
-  }
+  print_aligned(cells_of(table, 4));
   const auto notes = notes_of(table);
   if (!notes.empty()) {
     std::cout << "Notes:\n";
