@@ -1,14 +1,18 @@
 #include "core/dem/checkpoint.h"
 
 #include <cmath>
+#include <numbers>
+#include <string>
 #include <type_traits>
 
 namespace pileflow::dem {
 namespace {
-// "PFW2": the contact list grouped by first grain (pair_begin, block_begin), with a
-// touching flag per pair. Format 1
-// ("PFW1") kept per-pair forces and per-grain pair ends; it is refused by name.
-constexpr std::uint32_t kMagic = 0x32574650;
+// "PFW3": the contact list grouped by first grain (pair_begin, block_begin), with a
+// touching flag per pair; per grain its owner (sector images), and the sector in the
+// configuration. Format 2 ("PFW2") had neither; format 1 ("PFW1") kept per-pair forces and
+// per-grain pair ends. Both are refused by name.
+constexpr std::uint32_t kMagic = 0x33574650;
+constexpr std::uint32_t kMagicFormat2 = 0x32574650;
 constexpr std::uint32_t kMagicFormat1 = 0x31574650;
 }
 
@@ -36,11 +40,18 @@ void WorldCodec::write(const World& w, ByteWriter& out) {
 
 World WorldCodec::read(ByteReader& in, int threads) {
   const auto magic = in.get<std::uint32_t>();
-  if (magic == kMagicFormat1) {
-    throw std::runtime_error("checkpoint is in world format 1, written by an older pileflow; this build reads format 2 only");
+  if (magic == kMagicFormat1 || magic == kMagicFormat2) {
+    throw std::runtime_error("checkpoint is in world format " + std::string(magic == kMagicFormat1 ? "1" : "2") +
+                             ", written by an older pileflow; this build reads format 3 only");
   }
   if (magic != kMagic) throw std::runtime_error("not a pileflow world checkpoint");
-  World w(in.get<WorldConfig>(), threads);
+  const auto config_read = in.get<WorldConfig>();
+  const bool sector_plausible = std::isfinite(config_read.sector_angle) && config_read.sector_angle >= 0.0 &&
+                                config_read.sector_angle <= std::numbers::pi && std::isfinite(config_read.post_radius) &&
+                                config_read.post_radius >= 0.0 &&
+                                (config_read.sector_angle == 0.0 || config_read.dimension == 3);
+  if (!sector_plausible) throw std::runtime_error("checkpoint is inconsistent (world configuration)");
+  World w(config_read, threads);
   w.next_id_ = in.get<std::uint64_t>();
   w.steps_ = in.get<std::uint64_t>();
   w.time_origin_ = in.get<double>();
@@ -76,12 +87,20 @@ World WorldCodec::read(ByteReader& in, int threads) {
     throw std::runtime_error("checkpoint is inconsistent (world configuration)");
   }
   for (std::size_t i = 0; i < n; ++i) {
-    if (static_cast<std::uint8_t>(g.kind[i]) > static_cast<std::uint8_t>(GrainKind::floor) ||
+    if (static_cast<std::uint8_t>(g.kind[i]) > static_cast<std::uint8_t>(GrainKind::floor_image) ||
         !positive(g.diameter[i]) || !std::isfinite(g.inverse_mass[i]) || !std::isfinite(g.inverse_inertia[i]) ||
         !std::isfinite(g.position[i].x) || !std::isfinite(g.position[i].y) || !std::isfinite(g.position[i].z) ||
         !std::isfinite(g.velocity[i].x) || !std::isfinite(g.velocity[i].y) || !std::isfinite(g.velocity[i].z)) {
       throw std::runtime_error("checkpoint has an invalid grain (kind, diameter, mass or a non-finite state)");
     }
+  }
+  // Owners: a real grain is its own; an image's is a real grain, and only a sector has images.
+  for (std::size_t i = 0; i < n; ++i) {
+    const bool image = is_image(g.kind[i]);
+    const bool owner_ok = image ? (config.sector_angle != 0.0 && g.owner[i] < n && !is_image(g.kind[g.owner[i]]) &&
+                                   g.id[g.owner[i]] == g.id[i])
+                                : g.owner[i] == i;
+    if (!owner_ok) throw std::runtime_error("checkpoint is inconsistent (grain owners)");
   }
   for (const std::uint8_t t : c.touching) {
     if (t > 1) throw std::runtime_error("checkpoint is inconsistent (contact flags)");
@@ -116,6 +135,7 @@ World WorldCodec::read(ByteReader& in, int threads) {
     ranges_consistent = ranges_consistent && c.first.empty();
   }
   if (!ranges_consistent) throw std::runtime_error("checkpoint is inconsistent (contact ranges)");
+  w.list_images();
   return w;
 }
 

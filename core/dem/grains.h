@@ -7,7 +7,15 @@
 
 namespace pileflow::dem {
 
-enum class GrainKind : std::uint8_t { free, floor };
+// Bit 0: follows the floor motion; bit 1: an image in a periodic sector (core/dem/sector.h),
+// placed from its owner every step. Two grains whose kinds share a bit never pair: floor
+// grains do not touch each other, and images meet only real grains.
+enum class GrainKind : std::uint8_t { free = 0, floor = 1, image = 2, floor_image = 3 };
+constexpr bool follows_floor(GrainKind k) { return (static_cast<std::uint8_t>(k) & 1U) != 0; }
+constexpr bool is_image(GrainKind k) { return (static_cast<std::uint8_t>(k) & 2U) != 0; }
+constexpr bool may_pair(GrainKind a, GrainKind b) {
+  return (static_cast<std::uint8_t>(a) & static_cast<std::uint8_t>(b)) == 0;
+}
 
 struct Grains {
   // Hot state, read and written by the step.
@@ -17,6 +25,8 @@ struct Grains {
   std::vector<std::uint64_t> id;
   std::vector<GrainKind> kind;
   std::vector<double> floor_base_z;  // resting centre height of floor grains (0 for free ones)
+  // An image's owner (the real grain it is the image of, by index); a real grain's own index.
+  std::vector<std::uint32_t> owner;
 
   std::size_t size() const { return id.size(); }
 
@@ -32,7 +42,8 @@ struct Grains {
     inverse_inertia.push_back(inv_inertia);
     id.push_back(grain_id);
     kind.push_back(grain_kind);
-    floor_base_z.push_back(grain_kind == GrainKind::floor ? x.z : 0.0);
+    floor_base_z.push_back(follows_floor(grain_kind) ? x.z : 0.0);
+    owner.push_back(static_cast<std::uint32_t>(owner.size()));
   }
 
   // Calls visit(array) on every per-grain array, in one fixed order: the one list that
@@ -50,6 +61,7 @@ struct Grains {
     visit(g.id);
     visit(g.kind);
     visit(g.floor_base_z);
+    visit(g.owner);
   }
 
   // Reorders every array: new index k holds old index order[k]. order may be shorter than

@@ -1,11 +1,14 @@
 // Neighbour search: a cell grid with Verlet skin lists, rebuilt when grains may have moved
 // into contact range. Each rebuild also removes grains that left the disk, re-sorts the
 // grains by cell for memory locality, and carries every contact's tangential history over
-// by grain id (so it survives rebuilds, re-sorting and removals; SPEC §3).
+// by grain id (so it survives rebuilds, re-sorting and removals; SPEC §3). In a periodic
+// sector it also brings grains that left the wedge back through the other face and makes
+// the images anew (core/dem/sector.h).
 #include <algorithm>
 #include <cmath>
 #include <omp.h>
 
+#include "core/dem/blowup.h"
 #include "core/dem/world.h"
 
 namespace pileflow::dem {
@@ -23,9 +26,28 @@ void World::rebuild_neighbours() {
   ++rebuilds_;
   rebuild_requested_ = false;
 
+  const bool sector = config_.sector_angle != 0.0;
+  const SectorRotation turn = rotation_, turn_back = rotation_.inverse();
+  // Sector: which free grains left the wedge (+1: through face 0, they come back rotated
+  // by +angle; -1: through the other face, rotated back), by grain id.
+  std::vector<std::int8_t> wrap_of_id;
+  if (sector) {
+    wrap_of_id.assign(next_id_, 0);
+    for (std::size_t i = 0; i < grains_.size(); ++i) {
+      if (grains_.kind[i] != GrainKind::free) continue;
+      const Vec3& x = grains_.position[i];
+      const double phi = std::atan2(x.y, x.x);
+      if (phi < 0.0) wrap_of_id[grains_.id[i]] = 1;
+      else if (phi >= config_.sector_angle) wrap_of_id[grains_.id[i]] = -1;
+    }
+  }
+
   // Contact histories in id form, before indices change, grouped by their low id
   // (counting sort; within a group in list order): the ones whose low id is a are
-  // [history_begin[a], history_begin[a + 1]), a few at most.
+  // [history_begin[a], history_begin[a + 1]), a few at most. An image has its owner's id;
+  // in a sector each spring is kept in the frame of its low-id grain's real position
+  // (turned back when that grain was the image in the pair), and turned with that grain
+  // when it comes back through a face.
   std::vector<std::uint32_t> history_begin(next_id_ + 2, 0);
   for (std::size_t p = 0; p < contacts_.size(); ++p) {
     if (!contacts_.touching[p]) continue;
@@ -36,9 +58,16 @@ void World::rebuild_neighbours() {
   std::vector<HistoryEntry> history(history_begin.back());
   for (std::size_t p = 0; p < contacts_.size(); ++p) {
     if (!contacts_.touching[p]) continue;
-    const std::uint64_t a = grains_.id[contacts_.first[p]], b = grains_.id[contacts_.second[p]];
-    const Vec3& u = contacts_.spring[p];
-    history[history_begin[std::min(a, b) + 1]++] = a < b ? HistoryEntry{a, b, u} : HistoryEntry{b, a, -u};
+    const std::uint32_t i = contacts_.first[p], j = contacts_.second[p];
+    const std::uint64_t a = grains_.id[i], b = grains_.id[j];
+    Vec3 u = a < b ? contacts_.spring[p] : -contacts_.spring[p];
+    if (sector) {
+      if (is_image(grains_.kind[a < b ? i : j])) u = turn_back(u);
+      const std::int8_t wrap = wrap_of_id[std::min(a, b)];
+      if (wrap > 0) u = turn(u);
+      else if (wrap < 0) u = turn_back(u);
+    }
+    history[history_begin[std::min(a, b) + 1]++] = HistoryEntry{std::min(a, b), std::max(a, b), u};
   }
   // The old list is not needed past this point: free it before the new one is built, so
   // that the two are never held at once (the rebuild's peak memory).
@@ -50,6 +79,7 @@ void World::rebuild_neighbours() {
   std::vector<std::uint8_t> keep(n_all, 1);
   const double r2_limit = config_.removal_radius * config_.removal_radius;
   for (std::size_t i = 0; i < n_all; ++i) {
+    if (is_image(grains_.kind[i])) keep[i] = 0;  // made anew below
     if (grains_.kind[i] != GrainKind::free) continue;
     const Vec3& x = grains_.position[i];
     const bool left_disk = x.z < 0.0 && x.x * x.x + x.y * x.y > r2_limit;
@@ -66,22 +96,59 @@ void World::rebuild_neighbours() {
   // Cell grid over the bounding box of the kept grains. Cells are ordered with x the
   // slowest axis, so that each slab of cells along x is a contiguous range of grains.
   double max_d = 0.0;
+  for (std::size_t i = 0; i < n_all; ++i) {
+    if (keep[i]) max_d = std::max(max_d, grains_.diameter[i]);
+  }
+  // Free-free pairs are listed within skin of contact; pairs with a floor grain within
+  // skin + the floor's excursion (the floor moves without triggering rebuilds).
+  const double skin = config_.skin;
+  const double floor_skin = config_.skin + config_.floor.max_excursion();
+  const double reach = max_d + floor_skin;  // the longest pair distance listed
+
+  if (sector) {
+    // Grains that left the wedge come back through the other face; then each real grain
+    // within reach of face 0 gets its image beyond the other face.
+    for (std::size_t i = 0; i < n_all; ++i) {
+      if (!keep[i] || grains_.kind[i] != GrainKind::free) continue;
+      const std::int8_t wrap = wrap_of_id[grains_.id[i]];
+      if (wrap == 0) continue;
+      const SectorRotation& r = wrap > 0 ? turn : turn_back;
+      grains_.position[i] = r(grains_.position[i]);
+      grains_.velocity[i] = r(grains_.velocity[i]);
+      grains_.spin[i] = r(grains_.spin[i]);
+    }
+    const double half_sine = std::sin(0.5 * config_.sector_angle);
+    for (std::size_t i = 0; i < n_all; ++i) {
+      if (!keep[i]) continue;
+      const Vec3 x = grains_.position[i];  // a copy: push_back below may move the arrays
+      // No grain may be within reach of both faces, or it would meet its own image.
+      if (std::hypot(x.x, x.y) * half_sine < reach) {
+        throw BlowUp(steps_, time(), grains_.id[i],
+                     "grain at r = " + std::to_string(std::hypot(x.x, x.y)) + " is within reach (" +
+                         std::to_string(reach) + ") of both faces of the sector; the post must keep grains at r >= " +
+                         std::to_string(reach / half_sine));
+      }
+      if (distance_to_face_zero(x) >= reach) continue;
+      const GrainKind image_kind = grains_.kind[i] == GrainKind::free ? GrainKind::image : GrainKind::floor_image;
+      const Vec3 v = grains_.velocity[i], w = grains_.spin[i];
+      grains_.push_back(grains_.id[i], image_kind, turn(x), turn(v), turn(w), grains_.diameter[i], 0.0, 0.0);
+      grains_.floor_base_z.back() = grains_.floor_base_z[i];
+      grains_.owner.back() = static_cast<std::uint32_t>(i);
+      keep.push_back(1);
+    }
+  }
+  const std::size_t n_grid = grains_.size();
   Vec3 lo{1e300, 1e300, 1e300}, hi{-1e300, -1e300, -1e300};
   std::size_t kept = 0;
-  for (std::size_t i = 0; i < n_all; ++i) {
+  for (std::size_t i = 0; i < n_grid; ++i) {
     if (!keep[i]) continue;
     ++kept;
     const Vec3& x = grains_.position[i];
     lo = {std::min(lo.x, x.x), std::min(lo.y, x.y), std::min(lo.z, x.z)};
     hi = {std::max(hi.x, x.x), std::max(hi.y, x.y), std::max(hi.z, x.z)};
-    max_d = std::max(max_d, grains_.diameter[i]);
   }
   const bool planar = config_.dimension == 2;
-  // Free-free pairs are listed within skin of contact; pairs with a floor grain within
-  // skin + the floor's excursion (the floor moves without triggering rebuilds).
-  const double skin = config_.skin;
-  const double floor_skin = config_.skin + config_.floor.max_excursion();
-  double cell = max_d + floor_skin;
+  double cell = reach;
   auto cells_along = [&](double extent) {
     return static_cast<std::int64_t>(std::floor(extent / cell)) + 1;
   };
@@ -111,8 +178,8 @@ void World::rebuild_neighbours() {
   // Counting sort of the kept grains by cell: the new grain order.
   const std::size_t n_cells = static_cast<std::size_t>(nx * ny * nz);
   std::vector<std::uint32_t> cell_start(n_cells + 1, 0);
-  std::vector<std::uint32_t> grain_cell(n_all, 0);
-  for (std::size_t i = 0; i < n_all; ++i) {
+  std::vector<std::uint32_t> grain_cell(n_grid, 0);
+  for (std::size_t i = 0; i < n_grid; ++i) {
     if (!keep[i]) continue;
     grain_cell[i] = static_cast<std::uint32_t>(cell_of(grains_.position[i]));
     ++cell_start[grain_cell[i] + 1];
@@ -121,16 +188,25 @@ void World::rebuild_neighbours() {
   std::vector<std::uint32_t> order(kept);
   {
     std::vector<std::uint32_t> fill(cell_start.begin(), cell_start.end() - 1);
-    for (std::size_t i = 0; i < n_all; ++i) {
+    for (std::size_t i = 0; i < n_grid; ++i) {
       if (keep[i]) order[fill[grain_cell[i]]++] = static_cast<std::uint32_t>(i);
     }
   }
   std::vector<std::uint32_t>().swap(grain_cell);
-  grains_.reorder(order, parallel(n_all) ? threads_ : 1);
-  std::vector<std::uint32_t>().swap(order);
+  grains_.reorder(order, parallel(n_grid) ? threads_ : 1);
   const std::size_t n = grains_.size();
+  if (sector) {
+    // Owners by their new index.
+    std::vector<std::uint32_t> new_index(n_grid, 0);
+    for (std::size_t k = 0; k < n; ++k) new_index[order[k]] = static_cast<std::uint32_t>(k);
+    for (std::size_t k = 0; k < n; ++k) grains_.owner[k] = new_index[grains_.owner[k]];
+  } else {
+    for (std::size_t k = 0; k < n; ++k) grains_.owner[k] = static_cast<std::uint32_t>(k);
+  }
+  std::vector<std::uint32_t>().swap(order);
+  list_images();
 
-  // Candidate pairs, j > i, floor-floor excluded. The neighbours of grain i lie in the
+  // Candidate pairs, j > i, floor-floor and image-image excluded (may_pair). The neighbours of grain i lie in the
   // 3 x 3 (x 3) cells around its own; j > i leaves only cells at or after i's, and
   // the cells (kx, ky, cz - 1 .. cz + 1) are contiguous, so each is one range of j.
   const Vec3* x = grains_.position.data();
@@ -149,15 +225,16 @@ void World::rebuild_neighbours() {
       const std::int64_t cy = planar ? 0 : cell_coord(x[i].y, lo.y, ny);
       const std::int64_t cz = cell_coord(x[i].z, lo.z, nz);
       const std::int64_t z_lo = std::max<std::int64_t>(cz - 1, 0), z_hi = std::min(cz + 1, nz - 1);
-      const bool floor_i = kind[i] == GrainKind::floor;
+      const GrainKind kind_i = kind[i];
+      const bool floor_i = follows_floor(kind_i);
       for (std::int64_t kx = std::max<std::int64_t>(cx - 1, 0); kx <= std::min(cx + 1, nx - 1); ++kx) {
         for (std::int64_t ky = std::max<std::int64_t>(cy - 1, 0); ky <= std::min(cy + 1, ny - 1); ++ky) {
           const std::uint32_t from = std::max<std::uint32_t>(cell_start[cell_index(kx, ky, z_lo)],
                                                              static_cast<std::uint32_t>(i + 1));
           const std::uint32_t to = cell_start[cell_index(kx, ky, z_hi) + 1];
           for (std::uint32_t j = from; j < to; ++j) {
-            const bool floor_j = kind[j] == GrainKind::floor;
-            if (floor_i && floor_j) continue;
+            if (!may_pair(kind_i, kind[j])) continue;
+            const bool floor_j = follows_floor(kind[j]);
             const Vec3 r = x[i] - x[j];
             const double reach = 0.5 * (d[i] + d[j]) + (floor_i || floor_j ? floor_skin : skin);
             if (dot(r, r) < reach * reach) {
@@ -194,7 +271,10 @@ void World::rebuild_neighbours() {
       const std::uint64_t low = std::min(a, b), high = std::max(a, b);
       for (std::uint32_t k = history_begin[low]; k < history_begin[low + 1]; ++k) {
         if (history[k].high == high) {
-          next.spring[p] = a < b ? history[k].spring : -history[k].spring;
+          Vec3 u = history[k].spring;
+          // Into the frame of the pair as listed: turned if the low-id grain is an image here.
+          if (sector && is_image(grains_.kind[a < b ? next.first[p] : next.second[p]])) u = turn(u);
+          next.spring[p] = a < b ? u : -u;
           next.touching[p] = 1;
           break;
         }

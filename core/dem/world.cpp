@@ -1,9 +1,11 @@
 #include "core/dem/world.h"
 
 #include <algorithm>
+#include <array>
 #include <cmath>
 #include <numbers>
 #include <omp.h>
+#include <stdexcept>
 
 #include "core/dem/blowup.h"
 #include "core/dem/contact_batch.h"
@@ -11,7 +13,20 @@
 
 namespace pileflow::dem {
 
-World::World(const WorldConfig& config, int threads) : config_(config) { set_threads(threads); }
+World::World(const WorldConfig& config, int threads) : config_(config) {
+  set_threads(threads);
+  const double angle = config.sector_angle;
+  if (angle != 0.0) {
+    if (config.dimension != 3) throw std::invalid_argument("a periodic sector needs a 3D world");
+    if (!(angle > 0.0 && angle <= std::numbers::pi)) {
+      throw std::invalid_argument("sector angle " + std::to_string(angle) + " rad is outside (0, pi]");
+    }
+    rotation_ = SectorRotation::by(angle);
+  }
+  if (!(config.post_radius >= 0.0) || !std::isfinite(config.post_radius)) {
+    throw std::invalid_argument("post radius " + std::to_string(config.post_radius) + " must be finite and >= 0");
+  }
+}
 
 double World::grain_mass(double d) const {
   return config_.dimension == 2 ? d * d : d * d * d;
@@ -77,7 +92,7 @@ void World::place_floor(double t) {
   const double v_b = config_.floor.velocity(t);
   const std::size_t n = grains_.size();
   for (std::size_t i = 0; i < n; ++i) {
-    if (grains_.kind[i] != GrainKind::floor) continue;
+    if (!follows_floor(grains_.kind[i])) continue;
     grains_.position[i].z = grains_.floor_base_z[i] + z_b;
     grains_.velocity[i] = {0.0, 0.0, v_b};
   }
@@ -93,6 +108,8 @@ void World::kick_drift_and_measure(double half_dt, double t) {
   const double* inv_m = grains_.inverse_mass.data();
   const double* inv_i = grains_.inverse_inertia.data();
   const double* floor_base_z = grains_.floor_base_z.data();
+  const GrainKind* kind = grains_.kind.data();
+  const bool post = config_.post_radius > 0.0;
   const double dt = config_.dt;
   const double z_b = config_.floor.height(t);
   const double v_b = config_.floor.velocity(t);
@@ -105,11 +122,13 @@ void World::kick_drift_and_measure(double half_dt, double t) {
     const auto range = thread_grains(omp_get_thread_num(), omp_get_num_threads());
     for (std::size_t i = range.first; i < range.second; ++i) {
       if (inv_m[i] == 0.0) {
-        // A floor grain: zero inverse mass and inertia, its motion prescribed (SPEC §5).
-        x[i].z = floor_base_z[i] + z_b;
-        v[i] = {0.0, 0.0, v_b};
+        // A floor grain: zero inverse mass and inertia, its motion prescribed (SPEC §5);
+        // a free grain's image: placed from its owner after this loop.
         f[i] = {};
         torque[i] = {};
+        if (kind[i] == GrainKind::image) continue;
+        x[i].z = floor_base_z[i] + z_b;
+        v[i] = {0.0, 0.0, v_b};
         continue;
       }
       v[i] += (half_dt * inv_m[i]) * f[i];
@@ -118,6 +137,7 @@ void World::kick_drift_and_measure(double half_dt, double t) {
       // The forces of the new positions start from the weight; the contacts add to it.
       f[i] = weight(inv_m[i]);
       torque[i] = {};
+      if (post) f[i] += post_force(i);
       const Vec3 moved = x[i] - ref[i];
       const double d2 = dot(moved, moved);
       finite = finite && std::isfinite(d2) && std::isfinite(dot(v[i], v[i]));
@@ -126,6 +146,74 @@ void World::kick_drift_and_measure(double half_dt, double t) {
   }
   if (!finite) check_finite();
   max_free_displacement_ = std::sqrt(max_d2);
+  place_images();
+}
+
+void World::place_images() {
+  Vec3* x = grains_.position.data();
+  Vec3* v = grains_.velocity.data();
+  Vec3* w = grains_.spin.data();
+  const std::uint32_t* owner = grains_.owner.data();
+  for (const std::uint32_t g : images_) {
+    const std::uint32_t o = owner[g];
+    x[g] = rotation_(x[o]);
+    v[g] = rotation_(v[o]);
+    w[g] = rotation_(w[o]);
+  }
+}
+
+void World::fold_images(std::optional<double> then_kick) {
+  Vec3* f = grains_.force.data();
+  Vec3* t = grains_.torque.data();
+  const std::uint32_t* owner = grains_.owner.data();
+  const SectorRotation back = rotation_.inverse();
+  // One image per owner: each owner gets one addition, in a fixed order.
+  for (const std::uint32_t g : images_) {
+    f[owner[g]] += back(f[g]);
+    t[owner[g]] += back(t[g]);
+  }
+  if (!then_kick) return;
+  const double half_dt = *then_kick;
+  Vec3* v = grains_.velocity.data();
+  Vec3* w = grains_.spin.data();
+  const double* inv_m = grains_.inverse_mass.data();
+  const double* inv_i = grains_.inverse_inertia.data();
+  const std::size_t n = grains_.size();
+#pragma omp parallel for schedule(static) num_threads(threads_) if (parallel(n))
+  for (std::size_t i = 0; i < n; ++i) {
+    if (inv_m[i] == 0.0) continue;
+    v[i] += (half_dt * inv_m[i]) * f[i];
+    w[i] += (half_dt * inv_i[i]) * t[i];
+  }
+}
+
+Vec3 World::post_force(std::size_t i) const {
+  const Vec3& x = grains_.position[i];
+  const double a = 0.5 * grains_.diameter[i];
+  const double rho = std::hypot(x.x, x.y);
+  const double overlap = config_.post_radius + a - rho;
+  if (!(overlap > 0.0)) return {};
+  // Outward along the radius; on the axis itself, along +x.
+  const Vec3 n = rho > 0.0 ? Vec3{x.x / rho, x.y / rho, 0.0} : Vec3{1.0, 0.0, 0.0};
+  const double normal_speed = dot(grains_.velocity[i], n);
+  const double d = grains_.diameter[i];
+  const double inv_m = grains_.inverse_mass[i];
+  const double push = std::visit(
+      [&](const auto& law) {
+        using Law = std::decay_t<decltype(law)>;
+        std::array<double, Law::kPairConstants> constants{};
+        if constexpr (Law::kPairConstants > 0) law.pair_constants(d, d, inv_m, 0.0, constants.data());
+        return law.respond(overlap, normal_speed, constants).normal_force;
+      },
+      config_.law);
+  return push * n;
+}
+
+void World::list_images() {
+  images_.clear();
+  for (std::size_t i = 0; i < grains_.size(); ++i) {
+    if (grains_.kind[i] == GrainKind::image) images_.push_back(static_cast<std::uint32_t>(i));
+  }
 }
 
 void World::step() {
@@ -178,15 +266,24 @@ std::pair<std::size_t, std::size_t> World::thread_grains(int thread, int team) c
 
 void World::compute_forces(double history_dt, std::optional<double> then_kick) {
   // One force loop per space and law, each compiled with the law's arithmetic inline.
-  std::visit(
-      [&](const auto& law) {
-        if (config_.dimension == 2) {
-          compute_forces_in<Planar>(law, history_dt, then_kick);
-        } else {
-          compute_forces_in<Spatial>(law, history_dt, then_kick);
-        }
-      },
-      config_.law);
+  const auto force_loop = [&](std::optional<double> kick) {
+    std::visit(
+        [&](const auto& law) {
+          if (config_.dimension == 2) {
+            compute_forces_in<Planar>(law, history_dt, kick);
+          } else {
+            compute_forces_in<Spatial>(law, history_dt, kick);
+          }
+        },
+        config_.law);
+  };
+  if (images_.empty()) {
+    force_loop(then_kick);
+    return;
+  }
+  // In a sector the images' forces reach their owners before the kick.
+  force_loop(std::nullopt);
+  fold_images(then_kick);
 }
 
 template <class S, class Law>

@@ -16,6 +16,7 @@
 #include "core/dem/contact_law.h"
 #include "core/dem/floor.h"
 #include "core/dem/grains.h"
+#include "core/dem/sector.h"
 
 namespace pileflow::dem {
 
@@ -35,6 +36,12 @@ struct WorldConfig {
   // Blow-up: an overlap above this fraction of the smaller diameter stops the run.
   double max_overlap_fraction = 0.25;
   FloorMotion floor;
+  // A periodic sector (core/dem/sector.h), 3D only: the wedge 0 <= phi < sector_angle
+  // (radians, at most pi; 0: no sector, the whole space) and the radius of the
+  // frictionless post on the z axis (0: none), which pushes a grain off as a fixed grain of
+  // its own size would, along the radius.
+  double sector_angle = 0.0;
+  double post_radius = 0.0;
 };
 
 struct Energies {
@@ -83,6 +90,8 @@ class World {
   std::uint64_t steps() const { return steps_; }
   const WorldConfig& config() const { return config_; }
   WorldConfig& mutable_config() { return config_; }
+  // Every grain in the arrays, images of a sector included (is_image(kind)); the real ones
+  // are those with !is_image(kind).
   const Grains& grains() const { return grains_; }
   const ContactList& contacts() const { return contacts_; }
   const RemovalTally& removed() const { return removed_; }
@@ -138,8 +147,16 @@ class World {
   }
   void check_finite() const;
   [[noreturn]] void report_overlap() const;
+  // Sector: the images placed from their owners; their forces and torques rotated back
+  // onto the owners, then the closing half kick (if given); the post's push on grain i.
+  void place_images();
+  void fold_images(std::optional<double> then_kick);
+  Vec3 post_force(std::size_t i) const;
+  void list_images();
 
   WorldConfig config_;
+  SectorRotation rotation_;          // by +sector_angle
+  std::vector<std::uint32_t> images_;  // indices of the free grains' images (kind image)
   int threads_ = 1;
   std::size_t parallel_minimum_ = kDefaultParallelMinimum;
   Grains grains_;
