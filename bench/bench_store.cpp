@@ -9,6 +9,8 @@
 // going on past their R requests until both jobs end; it reports the jobs' stepping rate
 // (grain_steps_per_s) in both rounds. --clients-nice N runs the client threads at nice N,
 // so that on a small machine they stand for clients elsewhere and take only spare CPU.
+// --request-nice N is passed to pileflowd (its request loop's nice increment; default:
+// the daemon's own default).
 #include <arpa/inet.h>
 #include <netinet/in.h>
 #include <signal.h>
@@ -150,7 +152,7 @@ double percentile(std::vector<double> values, double p) {
 }  // namespace
 
 int main(int argc, char** argv) {
-  int jobs = 10000, clients = 20, requests = 500, running_jobs = 0, clients_nice = 0;
+  int jobs = 10000, clients = 20, requests = 500, running_jobs = 0, clients_nice = 0, request_nice = -1;
   for (int i = 1; i + 1 < argc; i += 2) {
     const std::string flag = argv[i];
     const int value = std::stoi(argv[i + 1]);
@@ -159,8 +161,10 @@ int main(int argc, char** argv) {
     else if (flag == "--requests") requests = value;
     else if (flag == "--running-jobs") running_jobs = value;
     else if (flag == "--clients-nice") clients_nice = value;
+    else if (flag == "--request-nice") request_nice = value;
     else {
-      std::cerr << "usage: bench_store [--jobs N] [--clients C] [--requests R] [--running-jobs 0|2] [--clients-nice 0..19]\n";
+      std::cerr << "usage: bench_store [--jobs N] [--clients C] [--requests R] [--running-jobs 0|2] [--clients-nice 0..19] "
+                   "[--request-nice 0..19]\n";
       return 2;
     }
   }
@@ -222,6 +226,10 @@ int main(int argc, char** argv) {
   const std::string daemon = (std::filesystem::path(argv[0]).parent_path() / "pileflowd").string();
   std::vector<std::string> args = {daemon, "--db", database.string(), "--endpoint", endpoint, "--workers",
                                    std::to_string(std::max(1, running_jobs))};
+  if (request_nice >= 0) {
+    args.push_back("--request-nice");
+    args.push_back(std::to_string(request_nice));
+  }
   std::vector<char*> argv_daemon;
   for (auto& a : args) argv_daemon.push_back(a.data());
   argv_daemon.push_back(nullptr);
@@ -334,7 +342,7 @@ int main(int argc, char** argv) {
 
   // C clients, R requests each, all at once: a mix of show, ls and ping; with running
   // jobs, on past R until they end.
-  std::atomic<int> answered{0}, lost{0};
+  std::atomic<int> answered{0}, lost{0}, answered_while_jobs_ran{0};
   std::vector<std::vector<double>> latencies(static_cast<std::size_t>(clients));
   const auto load_start = Clock::now();
   {
@@ -356,6 +364,7 @@ int main(int argc, char** argv) {
           const auto start = Clock::now();
           if (mine.call(request, reply)) {
             ++answered;
+            if (jobs_running) ++answered_while_jobs_ran;
             latencies[static_cast<std::size_t>(c)].push_back(Milliseconds(Clock::now() - start).count());
           } else {
             ++lost;
@@ -374,6 +383,7 @@ int main(int argc, char** argv) {
               clients, requests, answered.load(), lost.load(), load_s, answered.load() / load_s,
               all.empty() ? 0.0 : percentile(all, 0.5), all.empty() ? 0.0 : percentile(all, 0.99),
               all.empty() ? 0.0 : percentile(all, 1.0));
+  if (running_jobs > 0) std::printf("answered while the jobs ran: %d\n", answered_while_jobs_ran.load());
   if (running_jobs > 0 && loaded_rates) {
     std::printf("\nrunning jobs (demo-2d, 1 thread each), grain_steps_per_s:\n");
     for (std::size_t k = 0; k < idle_rates.size(); ++k) {

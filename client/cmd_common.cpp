@@ -34,7 +34,9 @@ void add_common_options(CLI::App& command, CommonOptions& options) {
   command.add_option("--key", options.connection.key, "your CURVE key pair PREFIX (default: PILEFLOW_KEY)");
   command.add_option("--server-key", options.connection.server_key,
                      "the server's public key file (default: PILEFLOW_SERVER_KEY)");
-  command.add_option("--timeout", options.timeout_s, "seconds to wait for each reply")->capture_default_str();
+  command.add_option("--timeout", options.timeout_s, "seconds to wait for each reply (default: PILEFLOW_TIMEOUT, else this)")
+      ->envname("PILEFLOW_TIMEOUT")
+      ->capture_default_str();
   command.add_option("--retries", options.attempts, "tries before giving up")->capture_default_str();
   command.add_flag("--json", options.json, "print JSON");
 }
@@ -141,7 +143,8 @@ std::vector<TableColumn> table_columns(const nlohmann::json& table) {
   std::vector<TableColumn> columns = table_columns();
   std::set<std::string> extra;
   for (const auto& row : table["rows"]) {
-    for (const auto& [key, value] : row["values"].items()) {
+    for (const auto& item : row["values"].items()) {
+      const std::string& key = item.key();
       const bool known = std::any_of(columns.begin(), columns.end(), [&](const TableColumn& c) { return c.key == key; });
       if (!known) extra.insert(key);
     }

@@ -2,6 +2,7 @@
 
 #include <fcntl.h>
 #include <sys/file.h>
+#include <sys/resource.h>
 #include <unistd.h>
 
 #include <cerrno>
@@ -34,6 +35,22 @@ using Clock = std::chrono::steady_clock;
 // Larger requests are dropped by libzmq before they reach us.
 constexpr std::int64_t kMaxRequestBytes = 64LL << 20;
 
+// Lowers the calling thread's scheduling priority (Linux: the nice value is per thread)
+// by `nice`. Built after the worker pool's threads, so the jobs keep the daemon's own
+// priority, and before the first socket, so libzmq's I/O thread inherits the lower one:
+// on a machine whose cores the jobs fill, answering requests takes the CPU the jobs leave
+// rather than an equal share (docs/service.md, "Request priority").
+struct RequestThreadPriority {
+  explicit RequestThreadPriority(int nice) {
+    if (nice <= 0) return;
+    errno = 0;
+    const int now = ::getpriority(PRIO_PROCESS, static_cast<id_t>(::gettid()));
+    if (errno == 0 && ::setpriority(PRIO_PROCESS, static_cast<id_t>(::gettid()), std::min(now + nice, 19)) != 0) {
+      std::cerr << "pileflowd: could not lower the request thread's priority: " << std::strerror(errno) << "\n";
+    }
+  }
+};
+
 class Loop {
  public:
   Loop(const DaemonConfig& config, zmq::context_t& context)
@@ -42,6 +59,7 @@ class Loop {
         checkpoints_(config.database.string() + ".checkpoints"),
         job_files_(config.database.string() + ".files"),
         pool_(config.workers),
+        request_priority_(config.request_nice),
         remote_(store_, checkpoints_, config.threads_per_job, std::chrono::duration<double>(config.worker_timeout_s)),
         router_(context, zmq::socket_type::router) {
     if (config.users) {
@@ -209,6 +227,7 @@ class Loop {
   CheckpointFiles checkpoints_;
   JobFiles job_files_;
   WorkerPool pool_;
+  RequestThreadPriority request_priority_;  // after pool_, before every socket
   FairShareScheduler scheduler_;
   RemoteJobs remote_;
   std::optional<SlurmExecutor> slurm_;
@@ -262,6 +281,10 @@ void serve(const DaemonConfig& config, const std::atomic<bool>& stop) {
   // 0: no local executor, only remote workers (pileflow worker --pull).
   if (config.workers < 0) throw std::invalid_argument("--workers must be 0 (remote workers only) or more");
   if (config.threads_per_job < 1) throw std::invalid_argument("--threads-per-job must be at least 1");
+  if (config.request_nice < 0 || config.request_nice > 19) {
+    throw std::invalid_argument("--request-nice must be 0 (the jobs' priority) to 19, not " +
+                                std::to_string(config.request_nice));
+  }
   if (config.executor != "local" && config.executor != "slurm") {
     throw std::invalid_argument("--executor " + config.executor + " is not known; allowed: local, slurm");
   }

@@ -32,6 +32,9 @@ int main(int argc, char** argv) {
   app.add_option("--workers", config.workers, "jobs run at once in this process (0: only remote workers run jobs)")->capture_default_str();
   app.add_option("--threads-per-job", config.threads_per_job, "threads of each job (same result)")
       ->capture_default_str();
+  app.add_option("--request-nice", config.request_nice,
+                 "how much lower than the jobs' the request loop's priority is (nice increment, 0-19)")
+      ->capture_default_str();
   app.add_option("--users", users_file, "users file (name public-key [admin]); requires CURVE keys");
   app.add_option("--server-key", server_key, "the server's key pair PREFIX (PREFIX.public, PREFIX.secret)");
   // Remote workers and Slurm (docs/service.md).

@@ -1,5 +1,7 @@
 #include "server/worker_pool.h"
 
+#include <pthread.h>
+
 namespace pileflow::server {
 
 WorkerPool::WorkerPool(int workers) : workers_(workers) {
@@ -52,6 +54,8 @@ std::vector<std::int64_t> WorkerPool::shut_down() {
 }
 
 void WorkerPool::work() {
+  // Named for `top -H` and ps, and for the test that these threads keep the jobs' priority.
+  ::pthread_setname_np(::pthread_self(), "pileflow-job");
   for (;;) {
     Assignment assignment;
     std::shared_ptr<JobFlags> flags;

@@ -1,9 +1,16 @@
 // submit -> watch -> results -> table -> export -> plot against a real pileflowd, in 2D and
 // 3D; identical specs; sweeps; fair share.
+#include <sys/resource.h>
+
 #include <algorithm>
+#include <cerrno>
 #include <cstdlib>
 #include <filesystem>
 #include <fstream>
+#include <map>
+#include <string>
+#include <thread>
+#include <vector>
 
 #include <gtest/gtest.h>
 
@@ -110,6 +117,68 @@ void end_to_end(const std::string& preset, const std::string& duration, std::siz
 TEST(Service, EndToEnd2D) { end_to_end("small-2d", "0.3", 5); }
 
 TEST(Service, EndToEnd3D) { end_to_end("small-3d", "0.05", 1); }
+
+// Each thread of a running daemon: its name (comm) and nice value.
+std::map<std::string, std::vector<int>> nice_by_thread_name(pid_t pid) {
+  std::map<std::string, std::vector<int>> found;
+  for (const auto& task : std::filesystem::directory_iterator("/proc/" + std::to_string(pid) + "/task")) {
+    std::ifstream comm(task.path() / "comm");
+    std::string name;
+    std::getline(comm, name);
+    errno = 0;
+    const int nice = ::getpriority(PRIO_PROCESS, static_cast<id_t>(std::stol(task.path().filename().string())));
+    EXPECT_EQ(errno, 0) << task.path();
+    found[name].push_back(nice);
+  }
+  return found;
+}
+
+// The request loop and libzmq's I/O thread run --request-nice (default 10) below the job
+// threads, which keep the daemon's own priority; 0 leaves every thread at it; outside 0-19
+// is refused by name.
+TEST(Service, RequestLoopRunsBelowTheJobs) {
+  const int own = ::getpriority(PRIO_PROCESS, 0);
+  ASSERT_LE(own, 9) << "the test needs room below its own nice value";
+  {
+    TempDir dir;
+    Daemon daemon(dir, {"--workers", "2", "--threads-per-job", "2"});
+    const auto threads = nice_by_thread_name(daemon.pid());
+    ASSERT_TRUE(threads.count("pileflow-job")) << "no job thread";
+    EXPECT_EQ(threads.at("pileflow-job"), (std::vector<int>{own, own}));
+    ASSERT_TRUE(threads.count("pileflowd"));
+    EXPECT_EQ(threads.at("pileflowd"), std::vector<int>{own + 10}) << "the request loop (main thread)";
+    ASSERT_TRUE(threads.count("ZMQbg/IO/0")) << "libzmq's I/O thread";
+    EXPECT_EQ(threads.at("ZMQbg/IO/0"), std::vector<int>{own + 10});
+    // A two-thread job (demo-2d: large enough to be threaded): its second thread is started
+    // by a job thread and keeps the jobs' priority (Linux threads inherit the name and nice
+    // value of the thread that starts them). Watched until it appears, then cancelled.
+    const auto submitted = daemon.client_json({"submit", "--preset", "demo-2d"});
+    const std::string id = std::to_string(submitted["id"].get<std::int64_t>());
+    std::map<std::string, std::vector<int>> running;
+    for (int k = 0; k < 600; ++k) {
+      running = nice_by_thread_name(daemon.pid());
+      if (running.count("pileflow-job") && running.at("pileflow-job").size() >= 3) break;
+      std::this_thread::sleep_for(100ms);
+    }
+    ASSERT_GE(running["pileflow-job"].size(), 3u) << "the job's second thread never started";
+    for (int nice : running.at("pileflow-job")) EXPECT_EQ(nice, own);
+    EXPECT_EQ(running.at("pileflowd"), std::vector<int>{own + 10});
+    EXPECT_EQ(daemon.client({"cancel", id}).exit_code, 0);
+  }
+  {
+    TempDir dir;
+    Daemon daemon(dir, {"--workers", "1", "--request-nice", "0"});
+    for (const auto& [name, nices] : nice_by_thread_name(daemon.pid())) {
+      for (int nice : nices) EXPECT_EQ(nice, own) << name;
+    }
+  }
+  TempDir dir;
+  const auto refused = run_program(build_path("pileflowd"), {"--db", (dir / "s.sqlite").string(),
+                                                             "--endpoint", "tcp://127.0.0.1:1", "--request-nice", "20"});
+  EXPECT_NE(refused.exit_code, 0);
+  EXPECT_NE(refused.err.find("--request-nice must be 0 (the jobs' priority) to 19, not 20"), std::string::npos)
+      << refused.err;
+}
 
 TEST(Service, IdenticalSpecAndSweepAndFairShare) {
   TempDir dir;

@@ -81,6 +81,7 @@ class Daemon {
 
   const std::string& endpoint() const { return endpoint_; }
   const std::filesystem::path& database() const { return database_; }
+  pid_t pid() const { return pid_; }
   bool alive();
   void kill9();
   // SIGTERM; returns the exit status (or -1 if it did not exit within the timeout).
