@@ -10,7 +10,8 @@
 // (grain_steps_per_s) in both rounds. --clients-nice N runs the client threads at nice N,
 // so that on a small machine they stand for clients elsewhere and take only spare CPU.
 // --request-nice N is passed to pileflowd (its request loop's nice increment; default:
-// the daemon's own default).
+// the daemon's own default). --job-duration S sets the running jobs' duration_s (lab
+// seconds; default the preset's 1.5), so that they outlast the requests.
 #include <arpa/inet.h>
 #include <netinet/in.h>
 #include <signal.h>
@@ -153,8 +154,13 @@ double percentile(std::vector<double> values, double p) {
 
 int main(int argc, char** argv) {
   int jobs = 10000, clients = 20, requests = 500, running_jobs = 0, clients_nice = 0, request_nice = -1;
+  double job_duration_s = 0.0;  // 0: the preset's
   for (int i = 1; i + 1 < argc; i += 2) {
     const std::string flag = argv[i];
+    if (flag == "--job-duration") {
+      job_duration_s = std::stod(argv[i + 1]);
+      continue;
+    }
     const int value = std::stoi(argv[i + 1]);
     if (flag == "--jobs") jobs = value;
     else if (flag == "--clients") clients = value;
@@ -164,7 +170,7 @@ int main(int argc, char** argv) {
     else if (flag == "--request-nice") request_nice = value;
     else {
       std::cerr << "usage: bench_store [--jobs N] [--clients C] [--requests R] [--running-jobs 0|2] [--clients-nice 0..19] "
-                   "[--request-nice 0..19]\n";
+                   "[--request-nice 0..19] [--job-duration S]\n";
       return 2;
     }
   }
@@ -296,6 +302,7 @@ int main(int argc, char** argv) {
     for (int k = 0; k < n; ++k) {
       auto spec = job::preset("demo-2d");
       spec.set_seed(static_cast<std::uint64_t>(k + 1));
+      if (job_duration_s > 0.0) spec.set_duration_s(job_duration_s);
       *request.mutable_submit()->add_specs() = spec;
     }
     request.mutable_submit()->set_force(true);

@@ -20,7 +20,7 @@ struct DaemonConfig {
   int threads_per_job = 1;
   // How much lower than the jobs' the request loop (and libzmq's I/O thread) runs: a
   // nice increment, 0 to 19 (docs/service.md, "Request priority").
-  int request_nice = 10;
+  int request_nice = 19;
   std::optional<protocol::Users> users;       // CURVE required when set
   std::optional<protocol::KeyPair> server_keys;
   // Remote workers and Slurm (docs/service.md, "Remote workers and Slurm").

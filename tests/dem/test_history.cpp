@@ -116,6 +116,36 @@ TEST_P(History, TruncatedCheckpointIsRefused) {
   EXPECT_THROW(deserialize_world(bytes, 1), std::runtime_error);
 }
 
+// A contact range that runs past the pairs and comes back (pair_begin[1] above the pair
+// count): refused, not read past the end (the fuzzer's find in world format 2; its input no
+// longer decodes in format 3, so the case is built here).
+TEST_P(History, ContactRangePastThePairsIsRefused) {
+  Scene s = make_scene(GetParam());
+  s.world.step();
+  const World& w = s.world;
+  ASSERT_GT(w.contacts().size(), 0U);
+  std::string bytes = serialize_world(w);
+  // The writer's layout (core/dem/checkpoint.cpp): the offset of pair_begin's values.
+  std::size_t at = sizeof(std::uint32_t) + sizeof(WorldConfig) + 4 * sizeof(std::uint64_t) + 2 * sizeof(bool) +
+                   sizeof(RemovalTally) + sizeof(std::uint64_t);  // pending_removal_ is empty
+  Grains::each_array(w.grains(), [&](const auto& v) {
+    at += sizeof(std::uint64_t) + v.size() * sizeof(typename std::decay_t<decltype(v)>::value_type);
+  });
+  const std::size_t pairs = w.contacts().size();
+  at += 4 * sizeof(std::uint64_t) + pairs * (2 * sizeof(std::uint32_t) + sizeof(Vec3) + sizeof(std::uint8_t));
+  std::uint64_t count = 0;
+  std::memcpy(&count, bytes.data() + at, sizeof count);
+  ASSERT_EQ(count, w.grains().size() + 1) << "pair_begin not where the layout puts it";
+  const auto past = static_cast<std::uint32_t>(pairs + 1000);
+  std::memcpy(bytes.data() + at + sizeof count + sizeof(std::uint32_t), &past, sizeof past);
+  try {
+    deserialize_world(bytes, 1);
+    FAIL() << "a contact range past the pairs was accepted";
+  } catch (const std::runtime_error& e) {
+    EXPECT_NE(std::string(e.what()).find("contact ranges"), std::string::npos) << e.what();
+  }
+}
+
 TEST_P(History, BlowUpNamesStepGrainAndQuantity) {
   const int dim = GetParam();
   // A very soft contact hit hard: the overlap passes the limit.

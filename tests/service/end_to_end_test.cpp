@@ -133,12 +133,12 @@ std::map<std::string, std::vector<int>> nice_by_thread_name(pid_t pid) {
   return found;
 }
 
-// The request loop and libzmq's I/O thread run --request-nice (default 10) below the job
-// threads, which keep the daemon's own priority; 0 leaves every thread at it; outside 0-19
+// The request loop and libzmq's I/O thread run --request-nice N (default 19) below the job
+// threads (nice values add, up to 19), which keep the daemon's own priority; outside 0-19
 // is refused by name.
 TEST(Service, RequestLoopRunsBelowTheJobs) {
   const int own = ::getpriority(PRIO_PROCESS, 0);
-  ASSERT_LE(own, 9) << "the test needs room below its own nice value";
+  ASSERT_LT(own, 19) << "the test needs room below its own nice value";
   {
     TempDir dir;
     Daemon daemon(dir, {"--workers", "2", "--threads-per-job", "2"});
@@ -146,9 +146,9 @@ TEST(Service, RequestLoopRunsBelowTheJobs) {
     ASSERT_TRUE(threads.count("pileflow-job")) << "no job thread";
     EXPECT_EQ(threads.at("pileflow-job"), (std::vector<int>{own, own}));
     ASSERT_TRUE(threads.count("pileflowd"));
-    EXPECT_EQ(threads.at("pileflowd"), std::vector<int>{own + 10}) << "the request loop (main thread)";
+    EXPECT_EQ(threads.at("pileflowd"), std::vector<int>{std::min(own + 19, 19)}) << "the request loop (main thread)";
     ASSERT_TRUE(threads.count("ZMQbg/IO/0")) << "libzmq's I/O thread";
-    EXPECT_EQ(threads.at("ZMQbg/IO/0"), std::vector<int>{own + 10});
+    EXPECT_EQ(threads.at("ZMQbg/IO/0"), std::vector<int>{std::min(own + 19, 19)});
     // A two-thread job (demo-2d: large enough to be threaded): its second thread is started
     // by a job thread and keeps the jobs' priority (Linux threads inherit the name and nice
     // value of the thread that starts them). Watched until it appears, then cancelled.
@@ -162,15 +162,15 @@ TEST(Service, RequestLoopRunsBelowTheJobs) {
     }
     ASSERT_GE(running["pileflow-job"].size(), 3u) << "the job's second thread never started";
     for (int nice : running.at("pileflow-job")) EXPECT_EQ(nice, own);
-    EXPECT_EQ(running.at("pileflowd"), std::vector<int>{own + 10});
+    EXPECT_EQ(running.at("pileflowd"), std::vector<int>{std::min(own + 19, 19)});
     EXPECT_EQ(daemon.client({"cancel", id}).exit_code, 0);
   }
   {
     TempDir dir;
-    Daemon daemon(dir, {"--workers", "1", "--request-nice", "0"});
-    for (const auto& [name, nices] : nice_by_thread_name(daemon.pid())) {
-      for (int nice : nices) EXPECT_EQ(nice, own) << name;
-    }
+    Daemon daemon(dir, {"--workers", "1", "--request-nice", "5"});
+    const auto threads = nice_by_thread_name(daemon.pid());
+    EXPECT_EQ(threads.at("pileflowd"), std::vector<int>{std::min(own + 5, 19)});
+    EXPECT_EQ(threads.at("pileflow-job"), std::vector<int>{own});
   }
   TempDir dir;
   const auto refused = run_program(build_path("pileflowd"), {"--db", (dir / "s.sqlite").string(),
