@@ -38,6 +38,7 @@ const std::vector<SpecFieldInfo>& spec_field_infos() {
       {"settle_max_s", "s", "give up settling after this long"},
       {"duration_s", "s", "vibrated time after the ramp"},
       {"seed", "", "random seed of the fill (replicates differ in it)"},
+      {"sector_deg", "deg", "3D: simulate a periodic wedge of this angle (30-180, divides 360); 0: the whole disk"},
       {"sample_rate_hz", "Hz", "profile sampling rate"},
       {"flux_window_s", "s", "flux time window dt_s"},
       {"analysis_r_mm", "mm", "analysis radii, comma-separated (empty: R/4, R/2, 3R/4)"},

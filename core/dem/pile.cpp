@@ -7,7 +7,8 @@
 
 namespace pileflow::dem {
 
-std::size_t build_floor(World& world, double radius) {
+std::size_t build_floor(World& world, double radius, double inner) {
+  const double sector = world.config().sector_angle;
   std::size_t count = 0;
   const Vec3 rest{};
   if (world.config().dimension == 2) {
@@ -27,6 +28,10 @@ std::size_t build_floor(World& world, double radius) {
     for (long i = -i_max; i <= i_max; ++i) {
       const double x = static_cast<double>(i) + shift;
       if (x * x + y * y > radius * radius) continue;
+      if (sector != 0.0) {
+        const double phi = std::atan2(y, x);
+        if (phi < 0.0 || phi >= sector || std::hypot(x, y) < inner) continue;
+      }
       world.add_grain({x, y, -0.5}, rest, rest, 1.0, GrainKind::floor);
       ++count;
     }
@@ -39,6 +44,8 @@ namespace {
 struct Region {
   bool planar;
   double radius, slope, flank_norm;  // flank_norm = sqrt(1 + slope^2)
+  double sector = 0.0, post = 0.0;   // a wedge of this angle outside a post (3D)
+  Vec3 face_inward{};                // inward normal of the face at phi = sector
 
   double horizontal(const Vec3& x) const { return planar ? std::fabs(x.x) : std::hypot(x.x, x.y); }
   // Signed distance from the flank (positive inside).
@@ -48,6 +55,10 @@ struct Region {
   // Grains rest on the floor (z >= a) and their centres lie inside the flank: the fill
   // fraction is then that of the nominal triangle/cone, whose flanks grains straddle.
   bool contains(const Vec3& x, double a) const {
+    if (sector != 0.0) {
+      const double phi = std::atan2(x.y, x.x);
+      if (phi < 0.0 || phi >= sector || x.y < a || dot(x, face_inward) < a || horizontal(x) < post + a) return false;
+    }
     return x.z >= a && flank_distance(x) >= 0.0 && horizontal(x) <= radius;
   }
   // Moves a grain of radius a back inside.
@@ -66,10 +77,26 @@ struct Region {
       }
       if (x.z < a) x.z = a;
     }
+    if (sector != 0.0) {
+      // Off both faces by a (the faces are planes through the axis), then off the post.
+      if (x.y < a) x.y = a;
+      const double in = dot(x, face_inward);
+      if (in < a) x += (a - in) * face_inward;
+      const double r = horizontal(x);
+      if (r < post + a) {
+        const double phi = r > 1e-12 ? std::atan2(x.y, x.x) : 0.5 * sector;
+        x.x = (post + a) * std::cos(phi);
+        x.y = (post + a) * std::sin(phi);
+      }
+    }
   }
   double volume() const {
     const double height = slope * radius;
-    return planar ? radius * height : std::numbers::pi * radius * radius * height / 3.0;
+    if (planar) return radius * height;
+    if (sector == 0.0) return std::numbers::pi * radius * radius * height / 3.0;
+    // The cone's wedge less the post's part of it: sector * int_post^R slope (R - r) r dr.
+    const auto part = [&](double r) { return slope * (radius * r * r / 2.0 - r * r * r / 3.0); };
+    return sector * (part(radius) - part(post));
   }
 };
 
@@ -77,7 +104,12 @@ struct Region {
 
 FillReport fill_pile(World& world, const FillSpec& spec, Rng& rng) {
   const bool planar = world.config().dimension == 2;
-  const Region region{planar, spec.radius, spec.slope, std::sqrt(1.0 + spec.slope * spec.slope)};
+  Region region{planar, spec.radius, spec.slope, std::sqrt(1.0 + spec.slope * spec.slope)};
+  if (!planar && spec.sector_angle != 0.0) {
+    region.sector = spec.sector_angle;
+    region.post = spec.post_radius;
+    region.face_inward = {std::sin(spec.sector_angle), -std::cos(spec.sector_angle), 0.0};
+  }
   const double target = spec.packing_fraction * region.volume();
   const double height = spec.slope * spec.radius;
 

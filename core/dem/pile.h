@@ -9,8 +9,10 @@
 namespace pileflow::dem {
 
 // Fixed grains of diameter 1 touching each other, tops at z = 0: a row along x (2D), or a
-// hexagonal close-packed layer covering the disk of radius `radius` (3D).
-std::size_t build_floor(World& world, double radius);
+// hexagonal close-packed layer covering the disk of radius `radius` (3D). In a periodic
+// sector (3D), only the layer's sites in the wedge 0 <= phi < sector_angle at r >= inner:
+// the rotation repeats them (docs/physics.md §12).
+std::size_t build_floor(World& world, double radius, double inner = 0.0);
 
 struct FillSpec {
   double radius = 20.0;             // base radius R of the triangle/cone, core units
@@ -19,6 +21,11 @@ struct FillSpec {
   double min_diameter = 0.70710678118654752;  // diameters uniform in [min_diameter, 1]
   double overlap_tolerance = 2e-3;  // relaxation ends when every overlap is below this (d)
   int max_iterations = 5000;
+  // A periodic sector (3D): the fill is the cone's wedge 0 <= phi < sector_angle outside the
+  // post (radius post_radius), each grain at least its radius from both faces, so that
+  // none overlaps another through the faces.
+  double sector_angle = 0.0;
+  double post_radius = 0.0;
 };
 
 struct FillReport {

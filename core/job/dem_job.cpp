@@ -8,6 +8,7 @@
 #include <cmath>
 #include <numbers>
 #include <optional>
+#include <unordered_map>
 #include <unordered_set>
 
 #include "core/analysis/slope.h"
@@ -73,6 +74,35 @@ analysis::ProfileGrid profile_grid(const proto::JobSpec& spec) {
 
 double lab_time(const World& world, const units::LabScale& scale) {
   return scale.time_to_lab(world.time() - world.config().floor.phase_origin);
+}
+
+std::size_t real_grain_count(const World& world) {
+  const auto& kind = world.grains().kind;
+  return static_cast<std::size_t>(std::count_if(kind.begin(), kind.end(), [](dem::GrainKind k) { return !dem::is_image(k); }));
+}
+
+// A grain that left a sector's wedge through one face between two frames came back
+// through the other, rotated by the angle: b's position is turned back to where the grain
+// would be without the wrap (the turn of +-angle, or none, that brings it nearest a's), so
+// that b - a is its displacement.
+void undo_face_crossings(const analysis::GrainFrame& a, analysis::GrainFrame& b, double angle) {
+  std::unordered_map<std::uint64_t, std::size_t> index_in_a;
+  for (std::size_t k = 0; k < a.id.size(); ++k) index_in_a.emplace(a.id[k], k);
+  const dem::SectorRotation turns[2] = {dem::SectorRotation::by(angle), dem::SectorRotation::by(-angle)};
+  for (std::size_t k = 0; k < b.id.size(); ++k) {
+    const auto it = index_in_a.find(b.id[k]);
+    if (it == index_in_a.end()) continue;
+    const Vec3 from{a.x[it->second], a.y[it->second], a.z[it->second]};
+    Vec3 best{b.x[k], b.y[k], b.z[k]};
+    double best_d2 = dot(best - from, best - from);
+    for (const auto& turn : turns) {
+      const Vec3 turned = turn(Vec3{b.x[k], b.y[k], b.z[k]});
+      const double d2 = dot(turned - from, turned - from);
+      if (d2 < best_d2) best = turned, best_d2 = d2;
+    }
+    b.x[k] = best.x;
+    b.y[k] = best.y;
+  }
 }
 
 // Free grains in laboratory units; `keep` selects a subset.
@@ -260,7 +290,8 @@ JobState decode_state(ByteReader& in, const CheckpointBounds& bounds, int thread
   const dem::WorldConfig& got = s.world->config();
   const dem::WorldConfig& want = bounds.config;
   if (got.dimension != want.dimension || !dem::same_bits(got.law, want.law) || !same_bits(got.dt, want.dt) || !same_bits(got.gravity, want.gravity) || !same_bits(got.skin, want.skin) ||
-      !same_bits(got.removal_radius, want.removal_radius) ||
+      !same_bits(got.removal_radius, want.removal_radius) || !same_bits(got.sector_angle, want.sector_angle) ||
+      !same_bits(got.post_radius, want.post_radius) ||
       !same_bits(got.max_overlap_fraction, want.max_overlap_fraction) ||
       !same_bits(got.floor.amplitude, want.floor.amplitude) ||
       !same_bits(got.floor.angular_frequency, want.floor.angular_frequency)) {
@@ -319,6 +350,8 @@ dem::WorldConfig world_config(const proto::JobSpec& spec) {
   config.floor.angular_frequency = 2.0 * std::numbers::pi * scale.frequency_to_core(spec.frequency_hz());
   // Placeholder ramp far in the future until settling ends (then set for real).
   config.floor.ramp_start = std::numeric_limits<double>::infinity();
+  config.sector_angle = sector_angle(spec);
+  config.post_radius = scale.length_to_core(sector_post_radius_mm(spec));
   return config;
 }
 
@@ -335,16 +368,24 @@ JobState build(const proto::JobSpec& spec, const RunOptions& options) {
   JobState s;
   s.world.emplace(config, threads);
   s.world->set_parallel_minimum(options.parallel_minimum);
-  dem::build_floor(*s.world, radius);
+  // A sector's floor keeps out of reach of both faces (core/dem/sector.h); the post
+  // covers the axis.
+  const double floor_inner =
+      config.sector_angle == 0.0 ? 0.0 : config.post_radius + 0.5 * spec.min_diameter_ratio();
+  dem::build_floor(*s.world, radius, floor_inner);
   dem::Rng rng(spec.seed());
   dem::FillSpec fill;
   fill.radius = radius;
   fill.slope = spec.initial_slope();
   fill.packing_fraction = spec.fill_fraction();
   fill.min_diameter = spec.min_diameter_ratio();
+  fill.sector_angle = config.sector_angle;
+  fill.post_radius = config.post_radius;
   dem::fill_pile(*s.world, fill, rng);
   s.record.grains_initial = s.world->free_grain_count();
-  const double unit_volume = std::pow(spec.grain_diameter_mm(), spec.dimension());
+  // Volumes as the whole disk's: a sector's grains stand for sectors_in_disk wedges, so that
+  // they compare with the profile's volume over the disk (mass balance).
+  const double unit_volume = std::pow(spec.grain_diameter_mm(), spec.dimension()) * sectors_in_disk(spec);
   for (std::size_t i = 0; i < s.world->grains().size(); ++i) {
     if (s.world->grains().kind[i] != dem::GrainKind::free) continue;
     s.record.initial_grain_volume_mm3 += s.world->grain_volume(s.world->grains().diameter[i]) * unit_volume;
@@ -388,7 +429,7 @@ class Runner {
     DemRecord record = std::move(state_.record);
     const World& world = *state_.world;
     record.grains_removed = world.removed().count;
-    const double unit_volume = std::pow(spec_.grain_diameter_mm(), spec_.dimension());
+    const double unit_volume = std::pow(spec_.grain_diameter_mm(), spec_.dimension()) * sectors_in_disk(spec_);
     record.removed_volume_mm3 = world.removed().volume * unit_volume;
     record.steps = world.steps();
     record.grain_steps = state_.grain_steps;
@@ -409,7 +450,8 @@ class Runner {
     while (world.time() < target) {
       if (pollable) poll();
       const std::uint64_t before = world.steps();
-      const std::size_t grains = world.grains().size();
+      // Every grain stepped (floor grains included), a sector's images not: they are copies.
+      const std::size_t grains = real_grain_count(world);
       const auto stepping_start = Clock::now();
       world.advance_to(pollable ? std::min(target, world.time() + chunk) : target);
       state_.stepping_s += std::chrono::duration<double>(Clock::now() - stepping_start).count();
@@ -488,7 +530,7 @@ class Runner {
       case ActionKind::sample:
         r.series.t_s.push_back(lab_time(world, scale_));
         r.series.h_mm.push_back(profile_now(world, spec_, scale_));
-        r.removed_volume_at_sample_mm3.push_back(world.removed().volume *
+        r.removed_volume_at_sample_mm3.push_back(world.removed().volume * sectors_in_disk(spec_) *
                                                  std::pow(spec_.grain_diameter_mm(), spec_.dimension()));
         return;
       case ActionKind::window_start: {
@@ -514,6 +556,7 @@ class Runner {
         const std::unordered_set<std::uint64_t> ids(w.a.id.begin(), w.a.id.end());
         const dem::Grains& g = world.grains();
         w.b = frame_of(world, scale_, [&](std::size_t i) { return ids.count(g.id[i]) > 0; });
+        if (world.config().sector_angle != 0.0) undo_face_crossings(w.a, w.b, world.config().sector_angle);
         w.h_b_mm = profile_now(world, spec_, scale_);
         return;
       }
@@ -529,6 +572,7 @@ class Runner {
     const double v = scale_.velocity_to_lab(1.0);
     const double w = 1.0 / scale_.time_to_lab(1.0);  // rad per core time unit -> rad/s
     for (std::size_t i = 0; i < g.size(); ++i) {
+      if (dem::is_image(g.kind[i])) continue;  // a sector's images are copies of real grains
       s.id.push_back(g.id[i]);
       s.floor.push_back(g.kind[i] == dem::GrainKind::floor ? 1 : 0);
       s.x.push_back(scale_.length_to_lab(g.position[i].x));

@@ -1,5 +1,7 @@
 #include "core/job/spec.h"
 
+#include "core/dem/world.h"
+
 #include <algorithm>
 #include <charconv>
 #include <cmath>
@@ -326,6 +328,21 @@ void validate(const proto::JobSpec& s) {
   require_range("settle_hold_s", s.settle_hold_s(), 0.0, 100.0);
   require_range("settle_max_s", s.settle_max_s(), 0.0, 1000.0, true);
   require_range("duration_s", s.duration_s(), 0.0, 1e4);
+  if (s.sector_deg() != 0.0) {
+    static constexpr double kSectors[] = {30, 36, 40, 45, 60, 72, 90, 120, 180};
+    const std::string allowed = "0 (the whole disk) or, for a 3D DEM job, one of 30, 36, 40, 45, 60, 72, 90, 120, 180";
+    if (s.dimension() != 3 || s.model() == proto::MODEL_NDT ||
+        std::find(std::begin(kSectors), std::end(kSectors), s.sector_deg()) == std::end(kSectors)) {
+      throw SpecError("sector_deg", format_number(s.sector_deg()), allowed);
+    }
+    // The post on the axis takes a few grain diameters (sector_post_radius_mm).
+    const double post = sector_post_radius_mm(s);
+    if (s.disk_radius_mm() < 4.0 * post) {
+      throw SpecError("disk_radius_mm", format_number(s.disk_radius_mm()),
+                      "at least " + format_number(4.0 * post) + " mm (4 times the post on the axis) with sector_deg = " +
+                          format_number(s.sector_deg()));
+    }
+  }
   require_range("sample_rate_hz", s.sample_rate_hz(), 0.0, 1e4, true);
   require_range("flux_window_s", s.flux_window_s(), 0.0, 1e3, true);
   for (double r : s.analysis_r_mm()) {
@@ -390,6 +407,20 @@ dem::ContactParameters contact_parameters(const proto::JobSpec& spec) {
   p.friction = spec.friction_mu();
   p.restitution = spec.restitution();
   return p;
+}
+
+double sector_angle(const proto::JobSpec& spec) { return spec.sector_deg() * std::numbers::pi / 180.0; }
+
+double sectors_in_disk(const proto::JobSpec& spec) {
+  return spec.sector_deg() == 0.0 ? 1.0 : 360.0 / spec.sector_deg();
+}
+
+double sector_post_radius_mm(const proto::JobSpec& spec) {
+  if (spec.sector_deg() == 0.0) return 0.0;
+  const double d = spec.grain_diameter_mm();
+  const double reach = 1.0 + dem::WorldConfig::kDefaultSkin + 2.0 * spec.amplitude_mm() / d;  // core units
+  constexpr double kOverlapMargin = 0.1;
+  return d * (dem::minimum_post_radius(sector_angle(spec), reach, 0.5 * spec.min_diameter_ratio()) + kOverlapMargin);
 }
 
 std::vector<double> analysis_radii_mm(const proto::JobSpec& spec) {
