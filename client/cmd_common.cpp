@@ -305,9 +305,11 @@ proto::JobInfo show_job(Connection& connection, std::int64_t id) {
 }
 
 void print_run_header(const nlohmann::json& s) {
-  std::printf("model %s, %dD: %s grains, %s removed, repose slope %s\n", s.value("model", "").c_str(),
-              s.value("dimension", 0), s["grains_initial"].dump().c_str(), s["grains_removed"].dump().c_str(),
-              s["repose_slope"].dump().c_str());
+  const std::string sector =
+      s.contains("sector_deg") ? " (a periodic sector of " + s["sector_deg"].dump() + " degrees)" : "";
+  std::printf("model %s, %dD%s: %s grains, %s removed, repose slope %s\n", s.value("model", "").c_str(),
+              s.value("dimension", 0), sector.c_str(), s["grains_initial"].dump().c_str(),
+              s["grains_removed"].dump().c_str(), s["repose_slope"].dump().c_str());
   std::printf("%s steps, %.3f s simulated in %.2f s wall (%.3g grain-steps/s), state %s\n",
               s["steps"].dump().c_str(), s.value("simulated_s", 0.0), s.value("wall_s", 0.0),
               s.value("grain_steps_per_s", 0.0), s.value("state_hash", "").c_str());

@@ -80,6 +80,9 @@ void fill_outputs(const proto::JobSpec& spec, const analysis::ProfileSeries& ser
   json s;
   s["model"] = spec.model() == proto::MODEL_DEM ? "dem" : "ndt";
   s["dimension"] = spec.dimension();
+  // A sector job simulated a periodic wedge of this angle; its counts are the wedge's, its
+  // volumes, profiles and fits the whole pile's (docs/physics.md §12).
+  if (spec.sector_deg() != 0.0) s["sector_deg"] = spec.sector_deg();
   s["spec_hash"] = spec_hash(spec);
   s["grains_initial"] = r.grains_initial();
   s["grains_removed"] = r.grains_removed();

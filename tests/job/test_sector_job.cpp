@@ -98,6 +98,8 @@ TEST(SectorJob, HoldsItsShareOfTheGrainsAndRunsLikeTheWholePile) {
   const Output full = run(whole, {}, one);
   EXPECT_EQ(a.result.state_hash(), b.result.state_hash());
   EXPECT_EQ(a.files.at("fits.json"), b.files.at("fits.json"));
+  EXPECT_EQ(a.summary.value("sector_deg", 0.0), 90.0) << "the outputs say a sector was simulated";
+  EXPECT_FALSE(full.summary.contains("sector_deg"));
   ASSERT_GT(checkpoints.size(), 4U);
   RunOptions resume;
   resume.resume = &checkpoints[checkpoints.size() / 2];
