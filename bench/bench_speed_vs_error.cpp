@@ -30,6 +30,11 @@
 //   build/bench_speed_vs_error [--seeds N] [--reference-seeds N] [--csv FILE] [--plot FILE.png] [--smoke]
 //                              [--reference-only]   (only the 2D reference and its continuum rows)
 //   build/bench_speed_vs_error --replot --csv FILE --plot FILE.png   (the plot of an existing table)
+//   build/bench_speed_vs_error --sectors [--sector-radius MM] [--sector-duration S] [--seeds N]
+//                              [--reference-seeds N] [--csv FILE]
+//     (periodic sectors: small-3d on a disk of MM (default 15) for S lab seconds (default
+//      0.5), the whole pile over --reference-seeds seeds as the reference, 180, 90 and 60
+//      degree sectors over --seeds seeds each; also the repose slope and v_bar at slope 0.2)
 #include <algorithm>
 #include <chrono>
 #include <cmath>
@@ -51,6 +56,7 @@
 #include "core/ndt/calibrate.h"
 #include "core/ndt/from_spec.h"
 #include "core/ndt/solve.h"
+#include "core/ndt/transport_law.h"
 
 namespace {
 
@@ -303,20 +309,23 @@ proto::JobSpec scene_3d(bool smoke) {
   return s;
 }
 
-Row dem_row(const proto::JobSpec& scene, double dt_fraction, double kn, unsigned first_seed, unsigned seeds) {
+Row dem_row(const proto::JobSpec& scene, double dt_fraction, double kn, unsigned first_seed, unsigned seeds,
+            double sector_deg = 0.0) {
   Row row;
   row.model = "dem";
   row.dimension = scene.dimension();
   row.dt_fraction = dt_fraction;
   row.stiffness_kn = kn;
-  char label[64];
+  char label[96];
   std::snprintf(label, sizeof label, "dem %uD dt=t_col/%g kn=1e%.0f", scene.dimension(), dt_fraction, std::log10(kn));
   row.label = label;
+  if (sector_deg != 0.0) row.label += " sector " + std::to_string(static_cast<int>(sector_deg)) + " deg";
   for (unsigned seed = first_seed; seed < first_seed + seeds; ++seed) {
     proto::JobSpec spec = scene;
     spec.set_dt_fraction(dt_fraction);
     spec.set_stiffness_kn(kn);
     spec.set_seed(seed);
+    spec.set_sector_deg(sector_deg);
     std::fprintf(stderr, "  %s seed %u ...", row.label.c_str(), seed);
     row.runs.push_back(run_dem(spec));
     std::fprintf(stderr, " %.1f s cpu, %.1f s wall\n", row.runs.back().timing.cpu_s, row.runs.back().timing.wall_s);
@@ -479,12 +488,36 @@ void print_table(const std::vector<Row>& rows) {
   }
 }
 
+// Periodic sectors against the whole pile (--sectors): the comparison of every row with the
+// reference, plus the repose slope (mean and seed sd) and v_bar at slope 0.2 from each
+// row's pooled fit.
+void print_sector_table(const std::vector<Row>& rows, const proto::JobSpec& scene) {
+  std::printf("| fidelity | runs | grains | wall s/run | CPU s/run | repose slope | h L2 (mean) | h L2 (one run) | c | mu "
+              "| v_bar(0.2) mm/s | c err (pooled) | mu err (pooled) | c err (one run) | mu err (one run) |\n");
+  std::printf("|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|\n");
+  for (const Row& r : rows) {
+    double mean = 0.0, square = 0.0;
+    for (const auto& run : r.runs) mean += run.repose_slope / static_cast<double>(r.runs.size());
+    for (const auto& run : r.runs) square += (run.repose_slope - mean) * (run.repose_slope - mean);
+    const double sd = r.runs.size() > 1 ? std::sqrt(square / static_cast<double>(r.runs.size() - 1)) : nan;
+    ndt::TransportLaw law;
+    law.c = r.c;
+    law.mu = r.mu;
+    law.v_vib_mm_s = scene.amplitude_mm() * 2.0 * M_PI * scene.frequency_hz();
+    const double v_bar = r.c > 0.0 && r.mu > 0.2 ? law.velocity(0.2) : nan;
+    std::printf("| %s | %zu | %.0f | %.4g | %.4g | %.3f ± %.3f | %.3f | %.3f | %.4f | %.4f | %.3g | %.3f | %.3f | %.3f | %.3f |\n",
+                r.label.c_str(), r.runs.size(), r.mean(&RunRecord::grains), r.mean_wall(), r.mean_cpu(), mean, sd,
+                r.h_l2_mean, r.h_l2_run, r.c, r.mu, v_bar, r.c_err_mean, r.mu_err_mean, r.c_err_run, r.mu_err_run);
+  }
+}
+
 }  // namespace
 
 int main(int argc, char** argv) try {
   unsigned seeds = 2, reference_seeds = 3;
   std::string csv_path = "speed_vs_error.csv", plot_path;
-  bool smoke = false, replot = false, reference_only = false;
+  bool smoke = false, replot = false, reference_only = false, sectors = false;
+  double sector_radius_mm = 15.0, sector_duration_s = 0.5;
   for (int i = 1; i < argc; ++i) {
     const std::string flag = argv[i];
     auto value = [&]() -> std::string {
@@ -505,10 +538,16 @@ int main(int argc, char** argv) try {
       replot = true;
     } else if (flag == "--reference-only") {
       reference_only = true;
+    } else if (flag == "--sectors") {
+      sectors = true;
+    } else if (flag == "--sector-radius") {
+      sector_radius_mm = std::stod(value());
+    } else if (flag == "--sector-duration") {
+      sector_duration_s = std::stod(value());
     } else {
       throw std::invalid_argument("unknown option " + flag +
                                   " (use --seeds N, --reference-seeds N, --csv FILE, --plot FILE.png, --smoke, --replot, "
-                                  "--reference-only)");
+                                  "--reference-only, --sectors, --sector-radius MM, --sector-duration S)");
     }
   }
   if (replot) {
@@ -519,6 +558,26 @@ int main(int argc, char** argv) try {
   const Stopwatch total;
   std::vector<Row> rows;
   constexpr unsigned kReferenceFirstSeed = 101;
+
+  if (sectors) {
+    proto::JobSpec scene = scene_3d(false);
+    scene.set_disk_radius_mm(sector_radius_mm);
+    scene.set_duration_s(sector_duration_s);
+    scene.set_slope_half_window_mm(0.2 * sector_radius_mm);
+    std::fprintf(stderr, "3D DEM (R = %g mm, %g s): the whole pile and periodic sectors\n", sector_radius_mm,
+                 sector_duration_s);
+    rows.push_back(dem_row(scene, 20, 1e4, kReferenceFirstSeed, reference_seeds));
+    for (double degrees : {180.0, 90.0, 60.0}) rows.push_back(dem_row(scene, 20, 1e4, 1, seeds, degrees));
+    for (Row& row : rows) compare(row, rows.front(), scene);
+    std::printf("# periodic sectors against the whole pile: small-3d on R = %g mm, %g s (reference: the whole pile, "
+                "%u seeds; each sector %u seeds)\n",
+                sector_radius_mm, sector_duration_s, reference_seeds, seeds);
+    print_sector_table(rows, scene);
+    write_csv(csv_path, rows);
+    const Timing t = total.elapsed();
+    std::printf("# whole benchmark: %.0f s CPU, %.0f s wall\n", t.cpu_s, t.wall_s);
+    return 0;
+  }
 
   // 2D block.
   const proto::JobSpec s2 = scene_2d(smoke);

@@ -234,6 +234,10 @@ int run_job_command(const RunArgs& args) {
   }
   if (!args.export_lammps_dir.empty()) {
     if (spec.model() != proto::MODEL_DEM) throw std::invalid_argument("--export-lammps needs model = dem");
+    if (spec.sector_deg() != 0.0) {
+      throw std::invalid_argument("--export-lammps needs sector_deg = 0 (LAMMPS has no periodic sector), not " +
+                                  std::to_string(spec.sector_deg()));
+    }
     hooks.settled = [&](const dem::World& world) {
       fs::create_directories(args.export_lammps_dir);
       for (const auto& [name, content] : job::lammps_export(spec, world)) {

@@ -149,7 +149,7 @@ void export_files(HandlerContext& context, const proto::ExportRequest& request, 
                          request.snapshots()
                              ? "job " + id + " has no snapshots; submit it with --set snapshot_every_s=S to have them"
                              : "job " + id + " has no settled pile kept beside the store (it ran before pileflowd kept them, "
-                                   "or with a contact law other than linear, which is not exported)");
+                                   "or with a contact law other than linear, or as a periodic sector; neither is exported)");
     }
     for (auto& [name, content] : context.files->read(job.id(), wanted)) (*reply.mutable_files())[name] = std::move(content);
   } else {

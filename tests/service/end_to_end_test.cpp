@@ -118,6 +118,21 @@ TEST(Service, EndToEnd2D) { end_to_end("small-2d", "0.3", 5); }
 
 TEST(Service, EndToEnd3D) { end_to_end("small-3d", "0.05", 1); }
 
+// A sector job through the daemon: it succeeds (the daemon writes no LAMMPS files for it,
+// LAMMPS having no periodic sector) and its spec keeps the sector.
+TEST(Service, SectorJobRunsThroughTheDaemon) {
+  TempDir dir;
+  Daemon daemon(dir);
+  const auto submitted = daemon.client_json({"submit", "--preset", "small-3d", "--set", "disk_radius_mm=8", "--set",
+                                             "sector_deg=90", "--set", "duration_s=0.02", "--set", "settle_max_s=0.2"});
+  const std::string id = std::to_string(submitted["id"].get<std::int64_t>());
+  const auto watched = daemon.client({"watch", id, "--max-wait", "600"});
+  EXPECT_NE(watched.out.find("succeeded"), std::string::npos) << watched.out << watched.err;
+  const auto job = daemon.client_json({"show", id});
+  EXPECT_EQ(job["state"], "succeeded") << job.dump();
+  EXPECT_EQ(job["spec"]["sector_deg"], 90.0) << job.dump();
+}
+
 // Each thread of a running daemon: its name (comm) and nice value.
 std::map<std::string, std::vector<int>> nice_by_thread_name(pid_t pid) {
   std::map<std::string, std::vector<int>> found;
