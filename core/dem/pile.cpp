@@ -9,6 +9,24 @@ namespace pileflow::dem {
 
 std::size_t build_floor(World& world, double radius, double inner) {
   const double sector = world.config().sector_angle;
+  const double row = std::sqrt(3.0) / 2.0;
+  if (sector != 0.0 && !hexagonal_floor_repeats(sector)) {
+    // Rings: sites at (j + 1/2) sector / n on even rings and j sector / n on odd ones (half
+    // a site apart), so that the rotation by the sector maps every ring onto itself.
+    std::size_t count = 0;
+    for (long k = 0;; ++k) {
+      const double r = inner + static_cast<double>(k) * row;
+      if (r > radius) break;
+      const long n = std::max(1L, static_cast<long>(std::ceil(sector * r)));
+      const double offset = (k % 2 != 0) ? 0.0 : 0.5;
+      for (long j = 0; j < n; ++j) {
+        const double phi = (static_cast<double>(j) + offset) * sector / static_cast<double>(n);
+        world.add_grain({r * std::cos(phi), r * std::sin(phi), -0.5}, {}, {}, 1.0, GrainKind::floor);
+        ++count;
+      }
+    }
+    return count;
+  }
   std::size_t count = 0;
   const Vec3 rest{};
   if (world.config().dimension == 2) {
@@ -19,7 +37,6 @@ std::size_t build_floor(World& world, double radius, double inner) {
     }
     return count;
   }
-  const double row = std::sqrt(3.0) / 2.0;
   const auto j_max = static_cast<long>(std::floor(radius / row));
   for (long j = -j_max; j <= j_max; ++j) {
     const double y = static_cast<double>(j) * row;

@@ -10,8 +10,10 @@ namespace pileflow::dem {
 
 // Fixed grains of diameter 1 touching each other, tops at z = 0: a row along x (2D), or a
 // hexagonal close-packed layer covering the disk of radius `radius` (3D). In a periodic
-// sector (3D), only the layer's sites in the wedge 0 <= phi < sector_angle at r >= inner:
-// the rotation repeats them (docs/physics.md §12).
+// sector (3D), a floor in the wedge 0 <= phi < sector_angle at r >= inner that the
+// rotation repeats without a seam (docs/physics.md §12): the hexagonal layer's sites in the
+// wedge where the layer maps onto itself (multiples of 60 degrees), else rings of sites
+// 0.866 apart, each ring's sites evenly spaced in the angle, at most 1 apart.
 std::size_t build_floor(World& world, double radius, double inner = 0.0);
 
 struct FillSpec {

@@ -47,13 +47,23 @@ inline double azimuth(const Vec3& x) {
 // near the wedge: y where x >= 0, else the distance to the axis.
 inline double distance_to_face_zero(const Vec3& x) { return x.x >= 0.0 ? x.y : std::hypot(x.x, x.y); }
 
-// The smallest post radius for which no grain centre (at least min_radius outside the
-// post: the smallest grain radius for free grains; floor grains are not built inside the
-// post) lies within `reach` of both faces of a wedge of this angle: the two faces are
-// 2 r sin(angle / 2) apart at radius r, so r sin(angle / 2) >= reach. `reach` is the
-// contact range of the neighbour list (largest diameter plus the floor pairs' skin).
+// The smallest distance from the axis at which a grain centre is within `reach` of no more
+// than one face of a wedge of this angle: the faces are 2 r sin(angle / 2) apart at radius
+// r, so r sin(angle / 2) >= reach. `reach` is the contact range of the neighbour list
+// (largest diameter plus the floor pairs' skin).
+inline double minimum_centre_radius(double angle, double reach) { return reach / std::sin(0.5 * angle); }
+
+// The smallest post radius for which no free grain centre (at least min_radius outside the
+// post: the smallest grain radius) comes closer to the axis than that.
 inline double minimum_post_radius(double angle, double reach, double min_radius) {
-  return reach / std::sin(0.5 * angle) - min_radius;
+  return minimum_centre_radius(angle, reach) - min_radius;
+}
+
+// Whether the hexagonal floor layer with a site on the axis maps onto itself under the
+// rotation by `angle`: for multiples of 60 degrees.
+inline bool hexagonal_floor_repeats(double angle) {
+  const double sixths = angle / (std::numbers::pi / 3.0);
+  return std::fabs(sixths - std::round(sixths)) < 1e-12;
 }
 
 }  // namespace pileflow::dem

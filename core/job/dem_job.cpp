@@ -368,10 +368,9 @@ JobState build(const proto::JobSpec& spec, const RunOptions& options) {
   JobState s;
   s.world.emplace(config, threads);
   s.world->set_parallel_minimum(options.parallel_minimum);
-  // A sector's floor keeps out of reach of both faces (core/dem/sector.h); the post
-  // covers the axis.
-  const double floor_inner =
-      config.sector_angle == 0.0 ? 0.0 : config.post_radius + 0.5 * spec.min_diameter_ratio();
+  // A sector's floor keeps out of reach of both faces (core/dem/sector.h) and runs half a
+  // grain under the post (sector_post_radius_mm), which covers the axis.
+  const double floor_inner = config.sector_angle == 0.0 ? 0.0 : config.post_radius - 0.5;
   dem::build_floor(*s.world, radius, floor_inner);
   dem::Rng rng(spec.seed());
   dem::FillSpec fill;

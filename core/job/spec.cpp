@@ -419,8 +419,10 @@ double sector_post_radius_mm(const proto::JobSpec& spec) {
   if (spec.sector_deg() == 0.0) return 0.0;
   const double d = spec.grain_diameter_mm();
   const double reach = 1.0 + dem::WorldConfig::kDefaultSkin + 2.0 * spec.amplitude_mm() / d;  // core units
-  constexpr double kOverlapMargin = 0.1;
-  return d * (dem::minimum_post_radius(sector_angle(spec), reach, 0.5 * spec.min_diameter_ratio()) + kOverlapMargin);
+  // The floor starts at the smallest allowed centre radius (plus a margin for overlaps) and
+  // runs half a grain under the post, so that no gap opens between the post and the floor.
+  constexpr double kOverlapMargin = 0.1, kFloorUnderPost = 0.5;
+  return d * (dem::minimum_centre_radius(sector_angle(spec), reach) + kOverlapMargin + kFloorUnderPost);
 }
 
 std::vector<double> analysis_radii_mm(const proto::JobSpec& spec) {

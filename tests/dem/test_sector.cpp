@@ -15,6 +15,7 @@
 
 #include "core/dem/blowup.h"
 #include "core/dem/checkpoint.h"
+#include "core/dem/pile.h"
 #include "core/dem/rng.h"
 #include "tests/dem/helpers.h"
 
@@ -310,6 +311,39 @@ TEST(Sector, HistorySurvivesCrossingsRebuildsAndRestart) {
   EXPECT_EQ(rebuilt.steps(), unforced.steps());
   EXPECT_LT(largest_difference(rebuilt, unforced, wedge.grains.size()), 1e-8);
   EXPECT_GT(reference.neighbour_rebuilds(), 5U);
+}
+
+// The floor a sector job builds (build_floor in the wedge): repeated by the rotation, it
+// leaves no hole a grain could fall through anywhere a free grain can be, across the
+// seam at the faces and next to the post included. A grain of diameter d_min = 0.7 rests on
+// three floor grains (diameter 1) unless some point of the floor plane is farther than
+// (1 + d_min) / 2 = 0.85 from every floor centre; the hexagonal layer's worst is 0.577.
+TEST(Sector, FloorHasNoHoleAGrainFallsThrough) {
+  for (int degrees : {30, 45, 60, 90, 120, 180}) {
+    WorldConfig cfg = pile_config(degrees * kPi / 180.0, 0.0);
+    const double inner = minimum_centre_radius(cfg.sector_angle, 1.0 + cfg.skin + cfg.floor.max_excursion()) + 0.1;
+    cfg.post_radius = inner + 0.5;
+    World w(cfg);
+    const double radius = 20.0;
+    build_floor(w, radius, inner);
+    std::vector<Vec3> sites;
+    const auto& g = w.grains();
+    for (int turn = -1; turn <= 1; ++turn) {
+      const SectorRotation r = SectorRotation::by(turn * cfg.sector_angle);
+      for (std::size_t i = 0; i < g.size(); ++i) sites.push_back(r(g.position[i]));
+    }
+    double worst = 0.0;
+    for (double rho = cfg.post_radius; rho <= radius - 1.0; rho += 0.05) {
+      for (double phi = -0.02; phi <= cfg.sector_angle + 0.02; phi += 0.02 / rho) {
+        const Vec3 p{rho * std::cos(phi), rho * std::sin(phi), -0.5};
+        double nearest = 1e9;
+        for (const Vec3& q : sites) nearest = std::min(nearest, distance(p, q));
+        worst = std::max(worst, nearest);
+      }
+    }
+    EXPECT_LT(worst, 0.85) << degrees << " degrees";
+    EXPECT_GT(worst, 0.5) << degrees << " degrees";
+  }
 }
 
 TEST(Sector, GrainsWithinReachOfBothFacesAreRefused) {
