@@ -1,5 +1,5 @@
-// A 3D job as a periodic sector (sector_deg): refused where it cannot hold, built in the
-// wedge with the share of grains its volume predicts, the same on one and two threads,
+// A 3D job as a periodic sector (sector_deg; its refusals are in test_spec.cpp): built in
+// the wedge with the share of grains its volume predicts, the same on one and two threads,
 // resumed from a checkpoint to the uninterrupted bits, and profiled like the whole pile.
 #include <gtest/gtest.h>
 
@@ -15,15 +15,6 @@
 namespace pileflow::job {
 namespace {
 
-std::string refusal(const proto::JobSpec& spec) {
-  try {
-    validate(spec);
-  } catch (const SpecError& e) {
-    return e.what();
-  }
-  return "";
-}
-
 proto::JobSpec sector_spec(double degrees) {
   proto::JobSpec s = preset("small-3d");
   s.set_disk_radius_mm(8.0);
@@ -31,27 +22,6 @@ proto::JobSpec sector_spec(double degrees) {
   s.set_settle_max_s(0.2);
   s.set_sector_deg(degrees);
   return s;
-}
-
-TEST(SectorJob, RefusedWhereItCannotHold) {
-  EXPECT_EQ(refusal(sector_spec(90)), "");
-  for (double bad : {50.0, 360.0, 20.0, -60.0, 240.0}) {
-    const std::string message = refusal(sector_spec(bad));
-    EXPECT_NE(message.find("sector_deg"), std::string::npos) << bad << ": " << message;
-    EXPECT_NE(message.find("30, 36, 40, 45, 60, 72, 90, 120, 180"), std::string::npos) << message;
-  }
-  proto::JobSpec planar = preset("small-2d");
-  planar.set_sector_deg(90);
-  EXPECT_NE(refusal(planar).find("sector_deg"), std::string::npos);
-  proto::JobSpec continuum = sector_spec(90);
-  continuum.set_model(proto::MODEL_NDT);
-  EXPECT_NE(refusal(continuum).find("sector_deg"), std::string::npos);
-  // The post takes a few grain diameters: a disk not four times wider is refused.
-  proto::JobSpec small = sector_spec(30);
-  small.set_disk_radius_mm(5.0);
-  const std::string message = refusal(small);
-  EXPECT_NE(message.find("disk_radius_mm"), std::string::npos) << message;
-  EXPECT_NE(message.find("post on the axis"), std::string::npos) << message;
 }
 
 // The fill's volume: the cone's wedge outside the post, as a share of the whole cone.

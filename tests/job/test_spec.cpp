@@ -142,5 +142,34 @@ TEST(Spec, ContactLawChoosesItsParametersAndItsHash) {
   }
 }
 
+// sector_deg (tests/job/test_sector_job.cpp runs one): a divisor of 360 from 30 to 180, for
+// a 3D DEM job on a disk at least four posts wide.
+TEST(Spec, SectorRefusedWhereItCannotHold) {
+  const auto sector_spec = [](double degrees) {
+    proto::JobSpec s = preset("small-3d");
+    s.set_disk_radius_mm(8.0);
+    s.set_sector_deg(degrees);
+    return s;
+  };
+  EXPECT_EQ(refusal(sector_spec(90)), "");
+  for (double bad : {50.0, 360.0, 20.0, -60.0, 240.0}) {
+    const std::string message = refusal(sector_spec(bad));
+    EXPECT_NE(message.find("sector_deg"), std::string::npos) << bad << ": " << message;
+    EXPECT_NE(message.find("30, 36, 40, 45, 60, 72, 90, 120, 180"), std::string::npos) << message;
+  }
+  proto::JobSpec planar = preset("small-2d");
+  planar.set_sector_deg(90);
+  EXPECT_NE(refusal(planar).find("sector_deg"), std::string::npos);
+  proto::JobSpec continuum = sector_spec(90);
+  continuum.set_model(proto::MODEL_NDT);
+  EXPECT_NE(refusal(continuum).find("sector_deg"), std::string::npos);
+  // The post takes a few grain diameters: a disk not four times wider is refused.
+  proto::JobSpec small = sector_spec(30);
+  small.set_disk_radius_mm(5.0);
+  const std::string message = refusal(small);
+  EXPECT_NE(message.find("disk_radius_mm"), std::string::npos) << message;
+  EXPECT_NE(message.find("post on the axis"), std::string::npos) << message;
+}
+
 }  // namespace
 }  // namespace pileflow::job
