@@ -190,6 +190,8 @@ void World::fold_images(std::optional<double> then_kick) {
 Vec3 World::post_force(std::size_t i) const {
   const Vec3& x = grains_.position[i];
   const double a = 0.5 * grains_.diameter[i];
+  const double reach = config_.post_radius + a;
+  if (x.x * x.x + x.y * x.y >= reach * reach) return {};  // most grains: no square root
   const double rho = std::hypot(x.x, x.y);
   const double overlap = config_.post_radius + a - rho;
   if (!(overlap > 0.0)) return {};

@@ -13,6 +13,7 @@
 #include <gtest/gtest.h>
 #include <nlohmann/json.hpp>
 
+#include "core/analysis/lab_file.h"
 #include "tests/support/shell.h"
 
 namespace pileflow::interop {
@@ -20,32 +21,11 @@ namespace {
 
 namespace fs = std::filesystem;
 
-struct Profiles {
-  std::vector<double> t_s;
-  std::vector<std::vector<double>> h_mm;
-};
-
-// profiles.csv: '#' header lines, then "t_s,h_0,..." and one row per frame.
-Profiles read_profiles(const fs::path& path) {
+// profiles.csv through the reader every profile file goes through (empty bins are NaN, and
+// every frame has every bin, trailing empty ones included).
+analysis::ProfileSeries read_profiles(const fs::path& path) {
   std::ifstream in(path);
-  Profiles p;
-  std::string line;
-  bool header = true;
-  while (std::getline(in, line)) {
-    if (line.empty() || line[0] == '#') continue;
-    if (header) {
-      header = false;
-      continue;
-    }
-    std::stringstream row(line);
-    std::string cell;
-    std::getline(row, cell, ',');
-    p.t_s.push_back(std::stod(cell));
-    std::vector<double> h;
-    while (std::getline(row, cell, ',')) h.push_back(cell == "NaN" || cell == "nan" ? NAN : std::stod(cell));
-    p.h_mm.push_back(h);
-  }
-  return p;
+  return analysis::read_lab_profiles(in, path.string()).series;
 }
 
 std::string read_text(const fs::path& path) {
@@ -90,8 +70,8 @@ TEST(LammpsRoundTrip, ExportedPileRunsInLammpsAndItsDumpAnalysesLikeOurOwnRun) {
   // The dump's first frame is the exported pile itself, written back by LAMMPS at step 0:
   // profiled by the same code it must give our settled profile and repose slope exactly
   // (to the 17 digits of the dump).
-  const Profiles settled_ours = read_profiles(dir / "ours" / "settled_profile.csv");
-  const Profiles settled_theirs = read_profiles(dir / "theirs" / "settled_profile.csv");
+  const analysis::ProfileSeries settled_ours = read_profiles(dir / "ours" / "settled_profile.csv");
+  const analysis::ProfileSeries settled_theirs = read_profiles(dir / "theirs" / "settled_profile.csv");
   ASSERT_EQ(settled_ours.h_mm.size(), 1u);
   ASSERT_EQ(settled_theirs.h_mm.size(), 1u);
   ASSERT_EQ(settled_ours.h_mm[0].size(), settled_theirs.h_mm[0].size());
@@ -106,8 +86,8 @@ TEST(LammpsRoundTrip, ExportedPileRunsInLammpsAndItsDumpAnalysesLikeOurOwnRun) {
   // same profiles up to the chaotic divergence of two codes with different round-off
   // (and no tangential history handed over): the mean |dh| over the bins at every frame
   // stays below half a grain diameter, the profile's own bin resolution (bins of one d).
-  const Profiles a = read_profiles(dir / "ours" / "profiles.csv");
-  const Profiles b = read_profiles(dir / "theirs" / "profiles.csv");
+  const analysis::ProfileSeries a = read_profiles(dir / "ours" / "profiles.csv");
+  const analysis::ProfileSeries b = read_profiles(dir / "theirs" / "profiles.csv");
   ASSERT_EQ(a.t_s.size(), b.t_s.size());
   ASSERT_GE(a.t_s.size(), 15u);  // 0.3 s at 50 Hz
   const double dt_s = our_summary["simulated_s"].get<double>() / our_summary["steps"].get<double>();
@@ -116,6 +96,7 @@ TEST(LammpsRoundTrip, ExportedPileRunsInLammpsAndItsDumpAnalysesLikeOurOwnRun) {
     EXPECT_NEAR(a.t_s[k], b.t_s[k], dt_s) << k;
     double sum = 0.0;
     std::size_t n = 0;
+    ASSERT_EQ(a.h_mm[k].size(), b.h_mm[k].size()) << k;
     for (std::size_t i = 0; i < a.h_mm[k].size(); ++i) {
       if (std::isnan(a.h_mm[k][i]) || std::isnan(b.h_mm[k][i])) continue;
       sum += std::abs(a.h_mm[k][i] - b.h_mm[k][i]);

@@ -9,6 +9,7 @@
 #include <string>
 #include <vector>
 
+#include "core/analysis/lab_file.h"
 #include "core/job/run.h"
 #include "core/job/spec.h"
 
@@ -32,24 +33,10 @@ double wedge_share(const proto::JobSpec& s) {
   return angle * (part(R) - part(post)) / (2.0 * std::numbers::pi * part(R));
 }
 
-// The first profile's height (mm) in bin `bin` of profiles.csv (comment lines, a header, then
-// t_s and one column per bin); NaN where the cell is empty.
+// The first profile's height (mm) in bin `bin` of profiles.csv; NaN where the bin is empty.
 double first_profile_height(const std::string& csv, std::size_t bin) {
-  std::stringstream lines(csv);
-  std::string line;
-  bool header = true;
-  while (std::getline(lines, line)) {
-    if (line.empty() || line[0] == '#') continue;
-    if (header) {
-      header = false;
-      continue;
-    }
-    std::stringstream cells(line);
-    std::string cell;
-    for (std::size_t i = 0; i <= bin + 1; ++i) std::getline(cells, cell, ',');
-    return cell.empty() ? std::nan("") : std::stod(cell);
-  }
-  return std::nan("");
+  std::istringstream in(csv);
+  return analysis::read_lab_profiles(in, "profiles.csv").series.h_mm.at(0).at(bin);
 }
 
 TEST(SectorJob, HoldsItsShareOfTheGrainsAndRunsLikeTheWholePile) {
