@@ -161,13 +161,15 @@ Field mean_field(const std::vector<const RunRecord*>& runs) {
   return mean;
 }
 
-double relative_l2(const Field& run, const Field& reference, const analysis::ProfileGrid& grid) {
+// Over the bins at r >= min_r_mm (all by default).
+double relative_l2(const Field& run, const Field& reference, const analysis::ProfileGrid& grid, double min_r_mm = 0.0) {
   if (run.size() != reference.size() || run.front().size() != reference.front().size()) {
     throw std::runtime_error("run and reference differ in frames or bins");
   }
   double difference = 0.0, norm = 0.0;
   for (std::size_t t = 0; t < reference.size(); ++t) {
     for (std::size_t i = 0; i < reference[t].size(); ++i) {
+      if (grid.r(i) < min_r_mm) continue;
       const double w = grid.geometry == analysis::Geometry::planar ? 1.0 : grid.r(i);
       difference += w * (run[t][i] - reference[t][i]) * (run[t][i] - reference[t][i]);
       norm += w * reference[t][i] * reference[t][i];
@@ -260,8 +262,9 @@ std::vector<const RunRecord*> pointers(const std::vector<RunRecord>& runs, std::
   return out;
 }
 
-// Fills the row's errors against the reference row (which may be the row itself).
-void compare(Row& row, const Row& reference, const proto::JobSpec& spec) {
+// Fills the row's errors against the reference row (which may be the row itself); h(r, t)
+// over r >= min_r_mm.
+void compare(Row& row, const Row& reference, const proto::JobSpec& spec, double min_r_mm = 0.0) {
   const analysis::ProfileGrid& grid = reference.runs.front().series.grid;
   const bool self = &row == &reference;
   const Field ref_mean = mean_field(pointers(reference.runs));
@@ -269,7 +272,7 @@ void compare(Row& row, const Row& reference, const proto::JobSpec& spec) {
   const PooledLaw law = pooled_law(pointers(row.runs), spec);
   row.c = law.c;
   row.mu = law.mu;
-  row.h_l2_mean = self ? 0.0 : relative_l2(mean_field(pointers(row.runs)), ref_mean, grid);
+  row.h_l2_mean = self ? 0.0 : relative_l2(mean_field(pointers(row.runs)), ref_mean, grid, min_r_mm);
   row.c_err_mean = std::abs(law.c - ref_law.c) / ref_law.c;
   row.mu_err_mean = std::abs(law.mu - ref_law.mu) / ref_law.mu;
   std::vector<double> h_errors, c_errors, mu_errors;
@@ -282,7 +285,7 @@ void compare(Row& row, const Row& reference, const proto::JobSpec& spec) {
       against = mean_field(pointers(reference.runs, k));
       against_law = pooled_law(pointers(reference.runs, k), spec);
     }
-    h_errors.push_back(relative_l2(field_of(run.series), against, grid));
+    h_errors.push_back(relative_l2(field_of(run.series), against, grid, min_r_mm));
     const PooledLaw own = law_of(run.analysis.fits, run.repose_slope);
     c_errors.push_back((own.c - against_law.c) / against_law.c);
     mu_errors.push_back((own.mu - against_law.mu) / against_law.mu);
@@ -568,11 +571,35 @@ int main(int argc, char** argv) try {
                  sector_duration_s);
     rows.push_back(dem_row(scene, 20, 1e4, kReferenceFirstSeed, reference_seeds));
     for (double degrees : {180.0, 90.0, 60.0}) rows.push_back(dem_row(scene, 20, 1e4, 1, seeds, degrees));
-    for (Row& row : rows) compare(row, rows.front(), scene);
+    // h(r, t) where every sector has grains: outside the largest post (60 degrees) and one
+    // grain beyond it; then, on its own, the band next to the post.
+    proto::JobSpec widest = scene;
+    widest.set_sector_deg(60);
+    const double outside_mm = job::sector_post_radius_mm(widest) + scene.grain_diameter_mm();
+    for (Row& row : rows) compare(row, rows.front(), scene, outside_mm);
     std::printf("# periodic sectors against the whole pile: small-3d on R = %g mm, %g s (reference: the whole pile, "
-                "%u seeds; each sector %u seeds)\n",
-                sector_radius_mm, sector_duration_s, reference_seeds, seeds);
+                "%u seeds; each sector %u seeds); h L2 over r >= %.2f mm\n",
+                sector_radius_mm, sector_duration_s, reference_seeds, seeds, outside_mm);
     print_sector_table(rows, scene);
+    // Next to the post: the seed-mean h over all frames in each bin up to outside_mm + 2 mm,
+    // sector against the whole pile.
+    const analysis::ProfileGrid& grid = rows.front().runs.front().series.grid;
+    const Field whole = mean_field(pointers(rows.front().runs));
+    std::printf("\n# near the axis: time-mean of the seed-mean h (mm) per bin\n| r mm | whole pile |");
+    for (std::size_t k = 1; k < rows.size(); ++k) std::printf(" %s |", rows[k].label.substr(rows[k].label.find("sector")).c_str());
+    std::printf("\n|---|---|");
+    for (std::size_t k = 1; k < rows.size(); ++k) std::printf("---|");
+    std::printf("\n");
+    for (std::size_t i = 0; i < grid.size && grid.r(i) <= outside_mm + 2.0; ++i) {
+      const auto time_mean = [&](const Field& f) {
+        double sum = 0.0;
+        for (const auto& frame : f) sum += frame[i];
+        return sum / static_cast<double>(f.size());
+      };
+      std::printf("| %.2f | %.3f |", grid.r(i), time_mean(whole));
+      for (std::size_t k = 1; k < rows.size(); ++k) std::printf(" %.3f |", time_mean(mean_field(pointers(rows[k].runs))));
+      std::printf("\n");
+    }
     write_csv(csv_path, rows);
     const Timing t = total.elapsed();
     std::printf("# whole benchmark: %.0f s CPU, %.0f s wall\n", t.cpu_s, t.wall_s);
