@@ -506,7 +506,7 @@ void print_sector_table(const std::vector<Row>& rows, const proto::JobSpec& scen
     ndt::TransportLaw law;
     law.c = r.c;
     law.mu = r.mu;
-    law.v_vib_mm_s = scene.amplitude_mm() * 2.0 * M_PI * scene.frequency_hz();
+    law.v_vib_mm_s = job::v_vib_mm_s(scene);
     const double v_bar = r.c > 0.0 && r.mu > 0.2 ? law.velocity(0.2) : nan;
     std::printf("| %s | %zu | %.0f | %.4g | %.4g | %.3f ± %.3f | %.3f | %.3f | %.4f | %.4f | %.3g | %.3f | %.3f | %.3f | %.3f |\n",
                 r.label.c_str(), r.runs.size(), r.mean(&RunRecord::grains), r.mean_wall(), r.mean_cpu(), mean, sd,

@@ -27,7 +27,7 @@ void World::rebuild_neighbours() {
   rebuild_requested_ = false;
 
   const bool sector = config_.sector_angle != 0.0;
-  const SectorRotation turn = rotation_, turn_back = rotation_.inverse();
+  const SectorRotation turn = rotation(), turn_back = turn.inverse();
   // Sector: which free grains left the wedge (+1: through face 0, they come back rotated
   // by +angle; -1: through the other face, rotated back), by grain id.
   std::vector<std::int8_t> wrap_of_id;
@@ -117,16 +117,16 @@ void World::rebuild_neighbours() {
       grains_.velocity[i] = r(grains_.velocity[i]);
       grains_.spin[i] = r(grains_.spin[i]);
     }
-    const double half_sine = std::sin(0.5 * config_.sector_angle);
+    const double r_min = minimum_centre_radius(config_.sector_angle, reach);
     for (std::size_t i = 0; i < n_all; ++i) {
       if (!keep[i]) continue;
       const Vec3 x = grains_.position[i];  // a copy: push_back below may move the arrays
       // No grain may be within reach of both faces, or it would meet its own image.
-      if (std::hypot(x.x, x.y) * half_sine < reach) {
+      const double rho = std::hypot(x.x, x.y);
+      if (rho < r_min) {
         throw BlowUp(steps_, time(), grains_.id[i],
-                     "grain at r = " + std::to_string(std::hypot(x.x, x.y)) + " is within reach (" +
-                         std::to_string(reach) + ") of both faces of the sector; the post must keep grains at r >= " +
-                         std::to_string(reach / half_sine));
+                     "grain at r = " + std::to_string(rho) + " is within reach (" + std::to_string(reach) +
+                         ") of both faces of the sector; the post must keep grains at r >= " + std::to_string(r_min));
       }
       if (distance_to_face_zero(x) >= reach) continue;
       const GrainKind image_kind = grains_.kind[i] == GrainKind::free ? GrainKind::image : GrainKind::floor_image;
@@ -206,9 +206,10 @@ void World::rebuild_neighbours() {
   std::vector<std::uint32_t>().swap(order);
   list_images();
 
-  // Candidate pairs, j > i, floor-floor and image-image excluded (may_pair). The neighbours of grain i lie in the
-  // 3 x 3 (x 3) cells around its own; j > i leaves only cells at or after i's, and
-  // the cells (kx, ky, cz - 1 .. cz + 1) are contiguous, so each is one range of j.
+  // Candidate pairs, j > i, floor-floor and image-image excluded (may_pair). The
+  // neighbours of grain i lie in the 3 x 3 (x 3) cells around its own; j > i leaves only
+  // cells at or after i's, and the cells (kx, ky, cz - 1 .. cz + 1) are contiguous, so each
+  // is one range of j.
   const Vec3* x = grains_.position.data();
   const double* d = grains_.diameter.data();
   const GrainKind* kind = grains_.kind.data();

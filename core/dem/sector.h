@@ -37,12 +37,6 @@ struct SectorRotation {
   SectorRotation inverse() const { return {c, -s}; }
 };
 
-// The azimuth of x in [0, 2 pi).
-inline double azimuth(const Vec3& x) {
-  const double phi = std::atan2(x.y, x.x);
-  return phi < 0.0 ? phi + 2.0 * std::numbers::pi : phi;
-}
-
 // Distance from x to the half-plane of face 0 (phi = 0: y = 0, x >= 0), for a grain in or
 // near the wedge: y where x >= 0, else the distance to the axis.
 inline double distance_to_face_zero(const Vec3& x) { return x.x >= 0.0 ? x.y : std::hypot(x.x, x.y); }

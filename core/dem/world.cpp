@@ -21,7 +21,6 @@ World::World(const WorldConfig& config, int threads) : config_(config) {
     if (!(angle > 0.0 && angle <= std::numbers::pi)) {
       throw std::invalid_argument("sector angle " + std::to_string(angle) + " rad is outside (0, pi]");
     }
-    rotation_ = SectorRotation::by(angle);
   }
   if (!(config.post_radius >= 0.0) || !std::isfinite(config.post_radius)) {
     throw std::invalid_argument("post radius " + std::to_string(config.post_radius) + " must be finite and >= 0");
@@ -150,15 +149,17 @@ void World::kick_drift_and_measure(double half_dt, double t) {
 }
 
 void World::place_images() {
+  if (images_.empty()) return;
   Vec3* x = grains_.position.data();
   Vec3* v = grains_.velocity.data();
   Vec3* w = grains_.spin.data();
   const std::uint32_t* owner = grains_.owner.data();
+  const SectorRotation turn = rotation();
   for (const std::uint32_t g : images_) {
     const std::uint32_t o = owner[g];
-    x[g] = rotation_(x[o]);
-    v[g] = rotation_(v[o]);
-    w[g] = rotation_(w[o]);
+    x[g] = turn(x[o]);
+    v[g] = turn(v[o]);
+    w[g] = turn(w[o]);
   }
 }
 
@@ -166,7 +167,7 @@ void World::fold_images(std::optional<double> then_kick) {
   Vec3* f = grains_.force.data();
   Vec3* t = grains_.torque.data();
   const std::uint32_t* owner = grains_.owner.data();
-  const SectorRotation back = rotation_.inverse();
+  const SectorRotation back = rotation().inverse();
   // One image per owner: each owner gets one addition, in a fixed order.
   for (const std::uint32_t g : images_) {
     f[owner[g]] += back(f[g]);
@@ -193,7 +194,7 @@ Vec3 World::post_force(std::size_t i) const {
   const double reach = config_.post_radius + a;
   if (x.x * x.x + x.y * x.y >= reach * reach) return {};  // most grains: no square root
   const double rho = std::hypot(x.x, x.y);
-  const double overlap = config_.post_radius + a - rho;
+  const double overlap = reach - rho;
   if (!(overlap > 0.0)) return {};
   // Outward along the radius; on the axis itself, along +x.
   const Vec3 n = rho > 0.0 ? Vec3{x.x / rho, x.y / rho, 0.0} : Vec3{1.0, 0.0, 0.0};

@@ -154,8 +154,10 @@ class World {
   Vec3 post_force(std::size_t i) const;
   void list_images();
 
+  // The rotation by +sector_angle (the identity without a sector).
+  SectorRotation rotation() const { return SectorRotation::by(config_.sector_angle); }
+
   WorldConfig config_;
-  SectorRotation rotation_;          // by +sector_angle
   std::vector<std::uint32_t> images_;  // indices of the free grains' images (kind image)
   int threads_ = 1;
   std::size_t parallel_minimum_ = kDefaultParallelMinimum;

@@ -76,6 +76,13 @@ double lab_time(const World& world, const units::LabScale& scale) {
   return scale.time_to_lab(world.time() - world.config().floor.phase_origin);
 }
 
+// The whole disk's volume in mm^3 (area in mm^2 in 2D) of one core unit of grain volume:
+// d^dimension, times the wedges that make the disk for a sector, whose grains stand for
+// all of them, so that volumes compare with the profile's over the disk (mass balance).
+double disk_mm3_per_core_volume(const proto::JobSpec& spec) {
+  return std::pow(spec.grain_diameter_mm(), spec.dimension()) * sectors_in_disk(spec);
+}
+
 std::size_t real_grain_count(const World& world) {
   const auto& kind = world.grains().kind;
   return static_cast<std::size_t>(std::count_if(kind.begin(), kind.end(), [](dem::GrainKind k) { return !dem::is_image(k); }));
@@ -368,10 +375,8 @@ JobState build(const proto::JobSpec& spec, const RunOptions& options) {
   JobState s;
   s.world.emplace(config, threads);
   s.world->set_parallel_minimum(options.parallel_minimum);
-  // A sector's floor keeps out of reach of both faces (core/dem/sector.h) and runs half a
-  // grain under the post (sector_post_radius_mm), which covers the axis.
-  const double floor_inner = config.sector_angle == 0.0 ? 0.0 : config.post_radius - 0.5;
-  dem::build_floor(*s.world, radius, floor_inner);
+  // A sector's floor keeps out of reach of both faces and runs under the post's edge.
+  dem::build_floor(*s.world, radius, scale.length_to_core(sector_floor_inner_mm(spec)));
   dem::Rng rng(spec.seed());
   dem::FillSpec fill;
   fill.radius = radius;
@@ -382,9 +387,7 @@ JobState build(const proto::JobSpec& spec, const RunOptions& options) {
   fill.post_radius = config.post_radius;
   dem::fill_pile(*s.world, fill, rng);
   s.record.grains_initial = s.world->free_grain_count();
-  // Volumes as the whole disk's: a sector's grains stand for sectors_in_disk wedges, so that
-  // they compare with the profile's volume over the disk (mass balance).
-  const double unit_volume = std::pow(spec.grain_diameter_mm(), spec.dimension()) * sectors_in_disk(spec);
+  const double unit_volume = disk_mm3_per_core_volume(spec);
   for (std::size_t i = 0; i < s.world->grains().size(); ++i) {
     if (s.world->grains().kind[i] != dem::GrainKind::free) continue;
     s.record.initial_grain_volume_mm3 += s.world->grain_volume(s.world->grains().diameter[i]) * unit_volume;
@@ -428,8 +431,7 @@ class Runner {
     DemRecord record = std::move(state_.record);
     const World& world = *state_.world;
     record.grains_removed = world.removed().count;
-    const double unit_volume = std::pow(spec_.grain_diameter_mm(), spec_.dimension()) * sectors_in_disk(spec_);
-    record.removed_volume_mm3 = world.removed().volume * unit_volume;
+    record.removed_volume_mm3 = world.removed().volume * disk_mm3_per_core_volume(spec_);
     record.steps = world.steps();
     record.grain_steps = state_.grain_steps;
     record.stepping_s = state_.stepping_s;
@@ -529,8 +531,7 @@ class Runner {
       case ActionKind::sample:
         r.series.t_s.push_back(lab_time(world, scale_));
         r.series.h_mm.push_back(profile_now(world, spec_, scale_));
-        r.removed_volume_at_sample_mm3.push_back(world.removed().volume * sectors_in_disk(spec_) *
-                                                 std::pow(spec_.grain_diameter_mm(), spec_.dimension()));
+        r.removed_volume_at_sample_mm3.push_back(world.removed().volume * disk_mm3_per_core_volume(spec_));
         return;
       case ActionKind::window_start: {
         VelocityWindow w;

@@ -1,7 +1,5 @@
 #include "core/job/spec.h"
 
-#include "core/dem/world.h"
-
 #include <algorithm>
 #include <charconv>
 #include <cmath>
@@ -12,6 +10,8 @@
 #include <google/protobuf/descriptor.h>
 #include <google/protobuf/io/coded_stream.h>
 #include <google/protobuf/io/zero_copy_stream_impl_lite.h>
+
+#include "core/dem/world.h"
 #include <google/protobuf/reflection.h>
 
 namespace pileflow::job {
@@ -415,14 +415,19 @@ double sectors_in_disk(const proto::JobSpec& spec) {
   return spec.sector_deg() == 0.0 ? 1.0 : 360.0 / spec.sector_deg();
 }
 
-double sector_post_radius_mm(const proto::JobSpec& spec) {
+double sector_floor_inner_mm(const proto::JobSpec& spec) {
   if (spec.sector_deg() == 0.0) return 0.0;
   const double d = spec.grain_diameter_mm();
   const double reach = 1.0 + dem::WorldConfig::kDefaultSkin + 2.0 * spec.amplitude_mm() / d;  // core units
-  // The floor starts at the smallest allowed centre radius (plus a margin for overlaps) and
-  // runs half a grain under the post, so that no gap opens between the post and the floor.
-  constexpr double kOverlapMargin = 0.1, kFloorUnderPost = 0.5;
-  return d * (dem::minimum_centre_radius(sector_angle(spec), reach) + kOverlapMargin + kFloorUnderPost);
+  constexpr double kOverlapMargin = 0.1;
+  return d * (dem::minimum_centre_radius(sector_angle(spec), reach) + kOverlapMargin);
+}
+
+double sector_post_radius_mm(const proto::JobSpec& spec) {
+  if (spec.sector_deg() == 0.0) return 0.0;
+  // The floor runs half a grain under the post, so that no gap opens between the two.
+  constexpr double kFloorUnderPost = 0.5;
+  return sector_floor_inner_mm(spec) + kFloorUnderPost * spec.grain_diameter_mm();
 }
 
 std::vector<double> analysis_radii_mm(const proto::JobSpec& spec) {

@@ -65,10 +65,11 @@ dem::ContactParameters contact_parameters(const proto::JobSpec& spec);
 // Analysis radii in mm: the spec's, or 1/4, 1/2, 3/4 of the disk radius (SPEC §7).
 std::vector<double> analysis_radii_mm(const proto::JobSpec& spec);
 
-// A sector job's frictionless post on the axis (core/dem/sector.h), mm: the floor begins
-// where no grain is within reach of both faces (the list's reach: a largest diameter plus
-// the skin and the floor's excursion), 0.1 d further for overlaps, and the post covers
-// its first half grain; 0 for the whole disk.
+// A sector job's floor and post (core/dem/sector.h), mm; 0 for the whole disk. The floor
+// begins where no grain is within reach of both faces (the list's reach: a largest
+// diameter plus the skin and the floor's excursion), 0.1 d further for overlaps; the
+// frictionless post on the axis covers its first half grain.
+double sector_floor_inner_mm(const proto::JobSpec& spec);
 double sector_post_radius_mm(const proto::JobSpec& spec);
 // The wedge's angle in radians (0: the whole disk), and how many wedges make the disk.
 double sector_angle(const proto::JobSpec& spec);
