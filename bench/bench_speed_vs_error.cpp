@@ -35,6 +35,8 @@
 //     (periodic sectors: small-3d on a disk of MM (default 15) for S lab seconds (default
 //      0.5), the whole pile over --reference-seeds seeds as the reference, 180, 90 and 60
 //      degree sectors over --seeds seeds each; also the repose slope and v_bar at slope 0.2)
+//     The table goes to --csv (default sector_vs_whole.csv), with sector_deg and disk_radius_mm:
+//     `pileflow plan` reads it as a sector comparison (docs/plan.md).
 #include <algorithm>
 #include <chrono>
 #include <cmath>
@@ -237,6 +239,8 @@ struct Row {
   // results
   double h_l2_mean = nan, h_l2_run = nan, c = nan, mu = nan;
   double c_err_mean = nan, mu_err_mean = nan, c_err_run = nan, mu_err_run = nan;
+  // --sectors: the wedge (0: the whole pile) and the disk of the comparison.
+  double sector_deg = nan, disk_radius_mm = nan;
 
   double mean(double RunRecord::*member) const {
     double s = 0.0;
@@ -440,7 +444,8 @@ void write_csv(const std::string& path, const std::vector<Row>& rows) {
   std::ofstream out(path);
   out << "# bench_speed_vs_error: per-run means; errors relative, against the reference of the row's dimension\n";
   out << "label,model,dimension,dt_fraction,stiffness_kn,cells,ndt_dt_ms,initial,runs,grains,steps,settle_s,"
-         "cpu_s,wall_s,h_l2_mean,h_l2_run,c,mu,c_err_mean,mu_err_mean,c_err_run,mu_err_run,calibration\n";
+         "cpu_s,wall_s,h_l2_mean,h_l2_run,c,mu,c_err_mean,mu_err_mean,c_err_run,mu_err_run,calibration,"
+         "sector_deg,disk_radius_mm\n";
   for (const Row& r : rows) {
     out << r.label << ',' << r.model << ',' << r.dimension << ',' << csv_number(r.dt_fraction) << ','
         << csv_number(r.stiffness_kn) << ',' << (r.cells ? std::to_string(r.cells) : "") << ','
@@ -450,7 +455,7 @@ void write_csv(const std::string& path, const std::vector<Row>& rows) {
         << csv_number(r.mean_wall()) << ',' << csv_number(r.h_l2_mean) << ',' << csv_number(r.h_l2_run) << ','
         << csv_number(r.c) << ',' << csv_number(r.mu) << ',' << csv_number(r.c_err_mean) << ','
         << csv_number(r.mu_err_mean) << ',' << csv_number(r.c_err_run) << ',' << csv_number(r.mu_err_run)
-        << ',' << r.calibration << '\n';
+        << ',' << r.calibration << ',' << csv_number(r.sector_deg) << ',' << csv_number(r.disk_radius_mm) << '\n';
   }
   if (!out) throw std::runtime_error("cannot write " + path);
 }
@@ -519,7 +524,7 @@ void print_sector_table(const std::vector<Row>& rows, const proto::JobSpec& scen
 int main(int argc, char** argv) try {
   unsigned seeds = 2, reference_seeds = 3;
   std::string csv_path = "speed_vs_error.csv", plot_path;
-  bool smoke = false, replot = false, reference_only = false, sectors = false;
+  bool smoke = false, replot = false, reference_only = false, sectors = false, csv_given = false;
   double sector_radius_mm = 15.0, sector_duration_s = 0.5;
   for (int i = 1; i < argc; ++i) {
     const std::string flag = argv[i];
@@ -533,6 +538,7 @@ int main(int argc, char** argv) try {
       reference_seeds = static_cast<unsigned>(std::stoul(value()));
     } else if (flag == "--csv") {
       csv_path = value();
+      csv_given = true;
     } else if (flag == "--plot") {
       plot_path = value();
     } else if (flag == "--smoke") {
@@ -563,6 +569,8 @@ int main(int argc, char** argv) try {
   constexpr unsigned kReferenceFirstSeed = 101;
 
   if (sectors) {
+    constexpr double kSectorAngles[] = {180.0, 90.0, 60.0};
+    if (!csv_given) csv_path = "sector_vs_whole.csv";
     proto::JobSpec scene = scene_3d(false);
     scene.set_disk_radius_mm(sector_radius_mm);
     scene.set_duration_s(sector_duration_s);
@@ -570,13 +578,17 @@ int main(int argc, char** argv) try {
     std::fprintf(stderr, "3D DEM (R = %g mm, %g s): the whole pile and periodic sectors\n", sector_radius_mm,
                  sector_duration_s);
     rows.push_back(dem_row(scene, 20, 1e4, kReferenceFirstSeed, reference_seeds));
-    for (double degrees : {180.0, 90.0, 60.0}) rows.push_back(dem_row(scene, 20, 1e4, 1, seeds, degrees));
+    for (double degrees : kSectorAngles) rows.push_back(dem_row(scene, 20, 1e4, 1, seeds, degrees));
     // h(r, t) where every sector has grains: outside the largest post (60 degrees) and one
     // grain beyond it; then, on its own, the band next to the post.
     proto::JobSpec widest = scene;
     widest.set_sector_deg(60);
     const double outside_mm = job::sector_post_radius_mm(widest) + scene.grain_diameter_mm();
     for (Row& row : rows) compare(row, rows.front(), scene, outside_mm);
+    for (std::size_t k = 0; k < rows.size(); ++k) {
+      rows[k].sector_deg = k == 0 ? 0.0 : kSectorAngles[k - 1];
+      rows[k].disk_radius_mm = sector_radius_mm;
+    }
     std::printf("# periodic sectors against the whole pile: small-3d on R = %g mm, %g s (reference: the whole pile, "
                 "%u seeds; each sector %u seeds); h L2 over r >= %.2f mm\n",
                 sector_radius_mm, sector_duration_s, reference_seeds, seeds, outside_mm);

@@ -80,6 +80,7 @@ int plan_command(const PlanArgs& args) {
     for (const auto& e : plan.estimates) {
       rows.push_back({{"fidelity", e.label},
                       {"model", e.fidelity.model == proto::MODEL_DEM ? "dem" : "ndt"},
+                      {"sector_deg", e.fidelity.sector_deg},
                       {"work", e.work},
                       {"wall_s", util::number_or_null(e.wall_s)},
                       {"error", util::number_or_null(e.error)},
@@ -94,14 +95,14 @@ int plan_command(const PlanArgs& args) {
 
   std::printf("%s, %uD, about %.0f grains; question: %s, tolerance %g (relative)\n", args.preset.c_str(),
               spec.dimension(), job::estimated_grains(spec), job::to_string(quantity), args.tolerance);
-  std::printf("%-26s %12s %12s  %s\n", "fidelity", "est. wall", "exp. error", "note");
+  std::printf("%-38s %12s %12s  %s\n", "fidelity", "est. wall", "exp. error", "note");
   for (std::size_t i = 0; i < plan.estimates.size(); ++i) {
     const auto& e = plan.estimates[i];
     char error[32];
     std::snprintf(error, sizeof error, std::isfinite(e.error) ? "%.3f" : "-", e.error);
     std::string note = plan.choice == i ? "<- cheapest within tolerance" : "";
     if (!e.note.empty()) note += (note.empty() ? "" : "; ") + e.note;
-    std::printf("%-26s %12s %12s  %s\n", e.label.c_str(), duration_text(e.wall_s).c_str(),
+    std::printf("%-38s %12s %12s  %s\n", e.label.c_str(), duration_text(e.wall_s).c_str(),
                 e.applicable ? error : "n/a", note.c_str());
   }
   if (!plan.choice) {
@@ -109,7 +110,8 @@ int plan_command(const PlanArgs& args) {
                 args.tolerance, job::to_string(quantity));
   }
   std::printf("(wall time: one core of this machine, unloaded; error: one run against the finest reference, "
-              "from bench/RESULTS.md \"Speed against error\")\n");
+              "from bench/RESULTS.md \"Speed against error\"; sectors: one sector run against the whole pile's mean, "
+              "\"Periodic sectors against the whole pile\")\n");
   return 0;
 }
 

@@ -1,6 +1,7 @@
 #include "core/job/plan.h"
 
 #include <algorithm>
+#include <array>
 #include <cmath>
 #include <cstdio>
 #include <limits>
@@ -33,7 +34,28 @@ std::string label_of(const MeasuredFidelity& f) {
   const std::string text = kn;
   const auto plus = text.find("e+0");
   const std::string kn_text = plus == std::string::npos ? text : text.substr(0, plus) + "e" + text.substr(plus + 3);
-  return "dem dt=t_col/" + short_number(f.dt_fraction) + " kn=" + kn_text;
+  const std::string sector = f.sector_deg > 0.0 ? " sector " + short_number(f.sector_deg) + " deg" : "";
+  return "dem dt=t_col/" + short_number(f.dt_fraction) + " kn=" + kn_text + sector;
+}
+
+// Of the sector comparisons, the one that speaks for a job on a disk of radius_mm: per
+// angle, the largest measured disk no larger than the job's (or, where every one is
+// larger, the smallest, to be listed as not measured there).
+std::vector<const MeasuredFidelity*> sectors_for(const std::vector<MeasuredFidelity>& fidelities, double radius_mm) {
+  std::map<double, const MeasuredFidelity*> best;
+  for (const MeasuredFidelity& f : fidelities) {
+    if (!(f.sector_deg > 0.0)) continue;
+    const MeasuredFidelity*& b = best[f.sector_deg];
+    const bool fits = f.measured_radius_mm <= radius_mm;
+    const bool b_fits = b && b->measured_radius_mm <= radius_mm;
+    if (!b || (fits && !b_fits) || (fits && f.measured_radius_mm > b->measured_radius_mm) ||
+        (!fits && !b_fits && f.measured_radius_mm < b->measured_radius_mm)) {
+      b = &f;
+    }
+  }
+  std::vector<const MeasuredFidelity*> out;
+  for (auto it = best.rbegin(); it != best.rend(); ++it) out.push_back(it->second);  // widest first
+  return out;
 }
 
 double csv_number(const std::string& text) {
@@ -67,7 +89,18 @@ ndt 3D 80 cells dt=5ms,ndt,3,,,80,5,t0,1,0,100,0,0.001247,0.00124873,0.649339,0.
 ndt 3D 400 cells dt=5ms,ndt,3,,,400,5,t0,1,0,100,0,0.005974,0.0059778,0.649374,0.649374,,0.172636,,0,,0
 )csv";
 
-PlanModel default_plan_model() { return plan_model_from_csv(kMeasuredTable); }
+// bench/sector_vs_whole.csv as measured (bench/RESULTS.md, "Periodic sectors against the
+// whole pile"); the same test checks it against the file.
+constexpr const char* kSectorTable = R"csv(
+# bench_speed_vs_error --sectors --sector-radius 15 --sector-duration 0.5 --seeds 3 --reference-seeds 3: the whole pile and periodic sectors; errors relative, against the whole pile's seed mean
+label,model,dimension,dt_fraction,stiffness_kn,cells,ndt_dt_ms,initial,runs,grains,steps,settle_s,cpu_s,wall_s,h_l2_mean,h_l2_run,c,mu,c_err_mean,mu_err_mean,c_err_run,mu_err_run,calibration,sector_deg,disk_radius_mm
+dem 3D dt=t_col/20 kn=1e4,dem,3,20,10000,,,,3,27786,177660,0.663056,305.638,308.754,0,0.00916328,0.0104235,0.234462,0,0,0.160424,0.0230223,,0,15
+dem 3D dt=t_col/20 kn=1e4 sector 180 deg,dem,3,20,10000,,,,3,13742.7,176313,0.652342,171.125,172.178,0.00762681,0.0123564,0.0113817,0.237703,0.0919279,0.0138204,0.249544,0.0405527,,180,15
+dem 3D dt=t_col/20 kn=1e4 sector 90 deg,dem,3,20,10000,,,,3,6790.67,165088,0.563062,78.5074,78.55,0.012772,0.0181244,,0.351361,,0.498581,,0.500387,,90,15
+dem 3D dt=t_col/20 kn=1e4 sector 60 deg,dem,3,20,10000,,,,3,4450.33,159850,0.521397,51.0879,51.1331,0.0323314,0.034999,,0.34936,,0.490047,,0.491356,,60,15
+)csv";
+
+PlanModel default_plan_model() { return plan_model_from_csv(std::string(kMeasuredTable) + kSectorTable); }
 
 PlanQuantity plan_quantity_from_name(const std::string& name) {
   if (name == "profile" || name == "h") return PlanQuantity::profile;
@@ -130,12 +163,19 @@ PlanModel plan_model_from_csv(const std::string& csv) {
   PlanModel model;
   double dem_work[2] = {0, 0}, dem_cpu[2] = {0, 0}, ndt_work = 0, ndt_cpu = 0;
   double settle_sum = 0, settle_runs = 0;
+  // Sector comparisons: the whole-pile row of each disk radius, and its cost per grain-step.
+  struct WholePile {
+    MeasuredFidelity errors;
+    double cpu_per_grain_step = nan;
+  };
+  std::map<double, WholePile> whole_pile;
   std::size_t line_number = 0;
   while (std::getline(in, line)) {
     ++line_number;
     if (line.empty() || line[0] == '#') continue;
     const auto cells = util::split_csv_line(line);
-    if (column.empty()) {
+    if (column.empty() || (!cells.empty() && cells[0] == "label")) {
+      column.clear();
       for (std::size_t i = 0; i < cells.size(); ++i) column[cells[i]] = i;
       for (const char* needed : {"model", "dimension", "dt_fraction", "stiffness_kn", "cells", "ndt_dt_ms", "runs",
                                  "grains", "steps", "settle_s", "cpu_s", "h_l2_run", "c_err_run", "mu_err_run"}) {
@@ -152,6 +192,11 @@ PlanModel plan_model_from_csv(const std::string& csv) {
         if (i >= cells.size()) throw std::invalid_argument(std::string("missing ") + name);
         return cells[i];
       };
+      // Columns a table may leave out (older tables have no sectors).
+      auto get_optional = [&](const char* name) -> std::string {
+        const auto it = column.find(name);
+        return it == column.end() || it->second >= cells.size() ? std::string() : cells[it->second];
+      };
       MeasuredFidelity f;
       const std::string model_name = get("model");
       if (model_name != "dem" && model_name != "ndt") throw std::invalid_argument("model " + model_name);
@@ -164,6 +209,38 @@ PlanModel plan_model_from_csv(const std::string& csv) {
       f.profile_error = csv_number(get("h_l2_run"));
       f.c_error = csv_number(get("c_err_run"));
       f.mu_error = csv_number(get("mu_err_run"));
+      const double disk_radius_mm = csv_number(get_optional("disk_radius_mm"));
+      if (std::isfinite(disk_radius_mm)) {
+        // A sector comparison on one disk.
+        if (f.model != proto::MODEL_DEM || f.dimension != 3) throw std::invalid_argument("a sector comparison is 3D DEM");
+        const double sector_deg = csv_number(get_optional("sector_deg"));
+        const double cpu_per_grain_step = cpu / work;
+        if (!(sector_deg > 0.0)) {
+          whole_pile[disk_radius_mm] = WholePile{f, cpu_per_grain_step};
+          continue;
+        }
+        const auto reference = whole_pile.find(disk_radius_mm);
+        if (reference == whole_pile.end()) {
+          throw std::invalid_argument("sector row before the whole pile's row on its disk");
+        }
+        f.dt_fraction = csv_number(get("dt_fraction"));
+        f.stiffness_kn = csv_number(get("stiffness_kn"));
+        f.sector_deg = sector_deg;
+        f.measured_radius_mm = disk_radius_mm;
+        f.profile_bias = csv_number(get("h_l2_mean"));
+        f.c_bias = csv_number(get("c_err_mean"));
+        f.mu_bias = csv_number(get("mu_err_mean"));
+        f.profile_spread = reference->second.errors.profile_error;
+        f.c_spread = reference->second.errors.c_error;
+        f.mu_spread = reference->second.errors.mu_error;
+        f.relative_grain_step_cost = cpu_per_grain_step / reference->second.cpu_per_grain_step;
+        if (!std::isfinite(csv_number(get("c")))) {
+          // The free fit failed; its mu is then the repose slope (SPEC §8), not a fit.
+          f.c_error = f.mu_error = f.c_bias = f.mu_bias = nan;
+        }
+        model.fidelities.push_back(f);
+        continue;
+      }
       if (f.model == proto::MODEL_DEM) {
         f.dt_fraction = csv_number(get("dt_fraction"));
         f.stiffness_kn = csv_number(get("stiffness_kn"));
@@ -194,44 +271,85 @@ Plan make_plan(const proto::JobSpec& spec, PlanQuantity quantity, double toleran
   Plan plan;
   plan.quantity = quantity;
   plan.tolerance = tolerance;
+  // For the question: one run's error, a sector's bias and the whole pile's spread.
+  const auto pick = [&](const MeasuredFidelity& f) {
+    switch (quantity) {
+      case PlanQuantity::profile:
+        return std::array<double, 3>{f.profile_error, f.profile_bias, f.profile_spread};
+      case PlanQuantity::c:
+        return std::array<double, 3>{f.c_error, f.c_bias, f.c_spread};
+      case PlanQuantity::mu:
+        return std::array<double, 3>{f.mu_error, f.mu_bias, f.mu_spread};
+    }
+    return std::array<double, 3>{nan, nan, nan};
+  };
+  const auto dem_estimate = [&](FidelityEstimate& e, const MeasuredFidelity& f) {
+    e.spec.set_dt_fraction(f.dt_fraction);
+    e.spec.set_stiffness_kn(f.stiffness_kn);
+    e.spec.set_sector_deg(f.sector_deg);
+    const double settle_s = std::min(model.rates.dem_settle_s, spec.settle_max_s());
+    // A sector holds sector_deg / 360 of the pile's grains (less the post's few).
+    const double share = f.sector_deg > 0.0 ? f.sector_deg / 360.0 : 1.0;
+    e.work = share * estimated_grains(e.spec) * dem_steps(e.spec, settle_s);
+    e.wall_s = e.work * f.relative_grain_step_cost /
+               (f.dimension == 3 ? model.rates.dem_grain_steps_per_s_3d : model.rates.dem_grain_steps_per_s_2d);
+  };
+  std::vector<const MeasuredFidelity*> rows;
   for (const MeasuredFidelity& f : model.fidelities) {
-    if (f.dimension != spec.dimension()) continue;
+    if (f.dimension == spec.dimension() && !(f.sector_deg > 0.0)) rows.push_back(&f);
+  }
+  if (spec.dimension() == 3) {
+    for (const MeasuredFidelity* f : sectors_for(model.fidelities, spec.disk_radius_mm())) rows.push_back(f);
+  }
+  for (const MeasuredFidelity* row : rows) {
+    const MeasuredFidelity& f = *row;
     FidelityEstimate e;
     e.fidelity = f;
     e.label = label_of(f);
     e.spec = spec;
     e.spec.set_model(f.model);
     if (f.model == proto::MODEL_DEM) {
-      e.spec.set_dt_fraction(f.dt_fraction);
-      e.spec.set_stiffness_kn(f.stiffness_kn);
-      const double settle_s = std::min(model.rates.dem_settle_s, spec.settle_max_s());
-      e.work = estimated_grains(e.spec) * dem_steps(e.spec, settle_s);
-      e.wall_s = e.work / (f.dimension == 3 ? model.rates.dem_grain_steps_per_s_3d
-                                             : model.rates.dem_grain_steps_per_s_2d);
+      dem_estimate(e, f);
     } else {
+      e.spec.set_sector_deg(0);
       e.spec.set_ndt_cells(f.cells);
       e.work = static_cast<double>(f.cells) * ndt_steps(e.spec);
       e.wall_s = e.work / model.rates.ndt_cell_steps_per_s;
       e.note = "needs c and mu (--calibrated-from a DEM job)";
     }
-    switch (quantity) {
-      case PlanQuantity::profile:
-        e.error = f.profile_error;
-        break;
-      case PlanQuantity::c:
-        e.error = f.c_error;
-        break;
-      case PlanQuantity::mu:
-        e.error = f.mu_error;
-        break;
-    }
+    const auto [error, bias, spread] = pick(f);
+    e.error = error;
     if (f.model == proto::MODEL_NDT && quantity != PlanQuantity::profile) {
       e.applicable = false;
       e.note = std::string("takes ") + to_string(quantity) + " as an input; cannot measure it";
     }
     if (e.applicable && !std::isfinite(e.error)) {
       e.applicable = false;
-      e.note = "error not measured";
+      e.note = f.sector_deg > 0.0 ? "its fit failed on the R = " + short_number(f.measured_radius_mm) + " mm disk"
+                                  : "error not measured";
+    }
+    if (e.applicable && f.sector_deg > 0.0) {
+      const std::string where = "R = " + short_number(f.measured_radius_mm) + " mm";
+      if (f.measured_radius_mm > spec.disk_radius_mm()) {
+        e.applicable = false;
+        e.note = "measured only on disks of " + where + " and larger";
+      } else if (!(bias <= spread)) {
+        e.applicable = false;
+        char text[160];
+        std::snprintf(text, sizeof text, "off the whole pile by %.3f, beyond its seed spread %.3f (%s)", bias, spread,
+                      where.c_str());
+        e.note = text;
+      } else {
+        e.note = "a periodic sector; within the whole pile's seed spread at " + where;
+      }
+    }
+    if (f.sector_deg > 0.0) {
+      try {
+        validate(e.spec);
+      } catch (const std::invalid_argument& invalid) {
+        e.applicable = false;
+        e.note = invalid.what();
+      }
     }
     plan.estimates.push_back(e);
   }

@@ -42,6 +42,16 @@ struct MeasuredFidelity {
   double profile_error = 0.0;
   double c_error = 0.0;
   double mu_error = 0.0;
+  // A periodic sector of the 3D pile (sector_deg > 0), measured against the whole pile on
+  // one disk (measured_radius_mm): the sector's seed mean against the whole pile's (bias),
+  // one whole-pile run against the others' mean (spread), and the cost of a sector
+  // grain-step relative to a whole-pile one. The *_error fields above are one sector run
+  // against the whole pile's mean.
+  double sector_deg = 0.0;
+  double measured_radius_mm = 0.0;
+  double profile_bias = 0.0, c_bias = 0.0, mu_bias = 0.0;
+  double profile_spread = 0.0, c_spread = 0.0, mu_spread = 0.0;
+  double relative_grain_step_cost = 1.0;
 };
 
 struct CostRates {
@@ -61,8 +71,12 @@ PlanModel default_plan_model();
 
 // The same model from the benchmark's CSV (bench/speed_vs_error.csv): fidelity rows
 // give the errors, and the rates are the totals over the rows (grain-steps over CPU
-// seconds per dimension, cell-steps over CPU seconds, mean settling time). Throws
-// std::invalid_argument naming the line of a malformed file.
+// seconds per dimension, cell-steps over CPU seconds, mean settling time). A file may
+// hold several tables, each starting with its header line ("label,..."). Rows with a
+// disk_radius_mm are a sector comparison (bench_speed_vs_error --sectors): its whole-pile
+// row (sector_deg 0) is the reference of the sector rows after it on the same disk, and
+// neither counts in the rates. Throws std::invalid_argument naming the line of a
+// malformed file.
 PlanModel plan_model_from_csv(const std::string& csv);
 
 // SPEC §6: free grains that fill the triangle (2D, area R^2 slope over both flanks) or
@@ -98,7 +112,10 @@ struct Plan {
 };
 
 // The fidelities of the spec's dimension. The continuum model takes c and mu as inputs,
-// so it is not applicable to the questions c and mu.
+// so it is not applicable to the questions c and mu. A sector is offered for a 3D DEM
+// job only where it was measured on a disk no larger than the job's and its bias for the
+// question is within the whole pile's seed spread there (the comparison on the largest
+// such disk counts); otherwise it is listed with the reason and not chosen.
 Plan make_plan(const proto::JobSpec& spec, PlanQuantity quantity, double tolerance, const PlanModel& model);
 
 }  // namespace pileflow::job

@@ -142,11 +142,110 @@ TEST(PlanChoice, ThreeDimensionalJobUsesItsRows) {
               estimated_grains(spec) * dem_steps(spec, m.rates.dem_settle_s) / m.rates.dem_grain_steps_per_s_3d, 1e-9);
 }
 
+// A made-up sector comparison after the table above (bench_speed_vs_error --sectors): on
+// a 15 mm disk the whole pile (one run 0.02 from the others' mean, c 0.10) and 180 and 60
+// degree sectors; on a 30 mm disk a 60 degree sector only.
+const char* kSectors = R"csv(label,model,dimension,dt_fraction,stiffness_kn,cells,ndt_dt_ms,initial,runs,grains,steps,settle_s,cpu_s,wall_s,h_l2_mean,h_l2_run,c,mu,c_err_mean,mu_err_mean,c_err_run,mu_err_run,calibration,sector_deg,disk_radius_mm
+w15,dem,3,20,10000,,,,3,20000,100000,0.3,400,400,0,0.020,0.02,0.2,0,0,0.10,0.05,,0,15
+s180,dem,3,20,10000,,,,3,10000,100000,0.3,240,240,0.015,0.025,0.02,0.2,0.05,0.02,0.12,0.06,,180,15
+s60,dem,3,20,10000,,,,3,3300,100000,0.3,99,99,0.050,0.060,0.02,0.2,,,,,,60,15
+w30,dem,3,20,10000,,,,2,160000,100000,0.3,3200,3200,0,0.015,0.02,0.2,0,0,0.08,0.04,,0,30
+s60,dem,3,20,10000,,,,2,26000,100000,0.3,650,650,0.010,0.018,0.02,0.2,0.03,0.01,0.09,0.05,,60,30
+)csv";
+
+const FidelityEstimate* find_estimate(const Plan& p, const std::string& label) {
+  for (const auto& e : p.estimates) {
+    if (e.label == label) return &e;
+  }
+  return nullptr;
+}
+
+TEST(PlanSectors, ComparisonRowsAreSectorsNotRates) {
+  const PlanModel plain = plan_model_from_csv(kTable);
+  const PlanModel m = plan_model_from_csv(std::string(kTable) + kSectors);
+  // The whole-pile rows of the comparison are references, not fidelities; no row of it
+  // counts in the rates.
+  ASSERT_EQ(m.fidelities.size(), plain.fidelities.size() + 3);
+  EXPECT_EQ(m.rates.dem_grain_steps_per_s_3d, plain.rates.dem_grain_steps_per_s_3d);
+  EXPECT_EQ(m.rates.dem_settle_s, plain.rates.dem_settle_s);
+  const MeasuredFidelity& s180 = m.fidelities[plain.fidelities.size()];
+  EXPECT_EQ(s180.sector_deg, 180.0);
+  EXPECT_EQ(s180.measured_radius_mm, 15.0);
+  EXPECT_DOUBLE_EQ(s180.profile_bias, 0.015);
+  EXPECT_DOUBLE_EQ(s180.profile_spread, 0.020);
+  EXPECT_DOUBLE_EQ(s180.c_spread, 0.10);
+  // CPU per grain-step: 240 / (1e4 * 1e5) against 400 / (2e4 * 1e5).
+  EXPECT_DOUBLE_EQ(s180.relative_grain_step_cost, (240.0 / 1e9) / (400.0 / 2e9));
+  // A sector row before its disk's whole-pile row cannot be read.
+  const std::string orphan = std::string(kSectors).substr(0, std::string(kSectors).find("\n") + 1) +
+                             "s90,dem,3,20,10000,,,,1,5000,100000,0.3,1,1,0,0,0,0,0,0,0,0,,90,15\n";
+  EXPECT_THROW(plan_model_from_csv(orphan), std::invalid_argument);
+}
+
+TEST(PlanSectors, OfferedOnlyWithinTheWholePilesSpread) {
+  const PlanModel m = plan_model_from_csv(std::string(kTable) + kSectors);
+  // paper-3d, R = 40 mm: 180 from the 15 mm disk (bias 0.015 <= 0.020), 60 from the 30 mm
+  // disk (0.010 <= 0.015).
+  const proto::JobSpec paper = preset("paper-3d");
+  ASSERT_GE(paper.disk_radius_mm(), 30.0);
+  const Plan p = make_plan(paper, PlanQuantity::profile, 0.5, m);
+  const FidelityEstimate* s180 = find_estimate(p, "dem dt=t_col/20 kn=1e4 sector 180 deg");
+  const FidelityEstimate* s60 = find_estimate(p, "dem dt=t_col/20 kn=1e4 sector 60 deg");
+  const FidelityEstimate* whole = find_estimate(p, "dem dt=t_col/20 kn=1e4");
+  ASSERT_TRUE(s180 && s60 && whole);
+  EXPECT_TRUE(s180->applicable) << s180->note;
+  EXPECT_TRUE(s60->applicable) << s60->note;
+  EXPECT_EQ(s60->fidelity.measured_radius_mm, 30.0);
+  EXPECT_DOUBLE_EQ(s60->error, 0.018);
+  EXPECT_EQ(s60->spec.sector_deg(), 60.0);
+  EXPECT_EQ(whole->spec.sector_deg(), 0.0);
+  // A sixth of the grain-steps at the measured relative cost.
+  const double relative = (650.0 / 2.6e9) / (3200.0 / 1.6e10);
+  EXPECT_NEAR(s60->work, whole->work / 6.0, 1e-9 * whole->work);
+  EXPECT_NEAR(s60->wall_s, whole->wall_s / 6.0 * relative, 1e-9 * whole->wall_s);
+  ASSERT_TRUE(p.choice.has_value());
+  EXPECT_EQ(p.estimates[*p.choice].label, s60->label);
+
+  // On a 20 mm disk the 60 degree sector speaks from the 15 mm comparison: 0.050 off
+  // against a spread of 0.020, so it is listed and not offered.
+  proto::JobSpec mid = paper;
+  mid.set_disk_radius_mm(20.0);
+  const Plan q = make_plan(mid, PlanQuantity::profile, 0.5, m);
+  const FidelityEstimate* q60 = find_estimate(q, "dem dt=t_col/20 kn=1e4 sector 60 deg");
+  ASSERT_TRUE(q60);
+  EXPECT_FALSE(q60->applicable);
+  EXPECT_NE(q60->note.find("beyond its seed spread"), std::string::npos) << q60->note;
+  ASSERT_TRUE(q.choice.has_value());
+  EXPECT_EQ(q.estimates[*q.choice].label, "dem dt=t_col/20 kn=1e4 sector 180 deg");
+
+  // For c the 15 mm 60 degree fit failed (empty), and 180 is off by 0.05 <= 0.10.
+  const Plan c = make_plan(mid, PlanQuantity::c, 0.5, m);
+  EXPECT_FALSE(find_estimate(c, q60->label)->applicable);
+  EXPECT_NE(find_estimate(c, q60->label)->note.find("fit failed"), std::string::npos);
+  EXPECT_TRUE(find_estimate(c, "dem dt=t_col/20 kn=1e4 sector 180 deg")->applicable);
+
+  // Below the smallest measured disk: not measured there.
+  proto::JobSpec small = paper;
+  small.set_disk_radius_mm(12.0);
+  const Plan r = make_plan(small, PlanQuantity::profile, 0.5, m);
+  const FidelityEstimate* r180 = find_estimate(r, "dem dt=t_col/20 kn=1e4 sector 180 deg");
+  ASSERT_TRUE(r180);
+  EXPECT_FALSE(r180->applicable);
+  EXPECT_NE(r180->note.find("measured only on disks of R = 15 mm"), std::string::npos) << r180->note;
+
+  // A 2D job sees no sector.
+  for (const auto& e : make_plan(preset("small-2d"), PlanQuantity::profile, 0.5, m).estimates) {
+    EXPECT_EQ(e.fidelity.sector_deg, 0.0) << e.label;
+  }
+}
+
 TEST(PlanTable, BuiltInMatchesBenchmarkFile) {
-  std::ifstream in(std::string(PILEFLOW_SOURCE_DIR) + "/bench/speed_vs_error.csv");
-  ASSERT_TRUE(in) << "bench/speed_vs_error.csv is missing";
   std::ostringstream text;
-  text << in.rdbuf();
+  for (const char* name : {"speed_vs_error.csv", "sector_vs_whole.csv"}) {
+    std::ifstream in(std::string(PILEFLOW_SOURCE_DIR) + "/bench/" + name);
+    ASSERT_TRUE(in) << "bench/" << name << " is missing";
+    text << in.rdbuf();
+  }
   const PlanModel file = plan_model_from_csv(text.str());
   const PlanModel built_in = default_plan_model();
   ASSERT_EQ(file.fidelities.size(), built_in.fidelities.size());
@@ -158,7 +257,11 @@ TEST(PlanTable, BuiltInMatchesBenchmarkFile) {
     EXPECT_EQ(file.fidelities[i].cells, built_in.fidelities[i].cells);
     EXPECT_DOUBLE_EQ(file.fidelities[i].dt_fraction, built_in.fidelities[i].dt_fraction);
     EXPECT_DOUBLE_EQ(file.fidelities[i].profile_error, built_in.fidelities[i].profile_error);
+    EXPECT_DOUBLE_EQ(file.fidelities[i].sector_deg, built_in.fidelities[i].sector_deg);
+    EXPECT_DOUBLE_EQ(file.fidelities[i].profile_bias, built_in.fidelities[i].profile_bias);
+    EXPECT_DOUBLE_EQ(file.fidelities[i].relative_grain_step_cost, built_in.fidelities[i].relative_grain_step_cost);
   }
+  EXPECT_DOUBLE_EQ(file.rates.dem_grain_steps_per_s_3d, built_in.rates.dem_grain_steps_per_s_3d);
 }
 
 }  // namespace
