@@ -170,7 +170,9 @@ SpecError::SpecError(std::string field, const std::string& value, const std::str
     : std::invalid_argument("invalid " + field + " = " + value + ": allowed " + allowed),
       field_(std::move(field)) {}
 
-std::vector<std::string> preset_names() { return {"small-2d", "demo-2d", "small-3d", "paper-2d", "paper-3d"}; }
+std::vector<std::string> preset_names() {
+  return {"small-2d", "demo-2d", "small-3d", "paper-2d", "paper-3d", "paper-3d-sector"};
+}
 
 proto::JobSpec preset(const std::string& name) {
   proto::JobSpec s = base_spec();
@@ -181,6 +183,15 @@ proto::JobSpec preset(const std::string& name) {
   if (name == "paper-3d") {
     s.set_dimension(3);
     s.set_fill_fraction(0.55);
+    return s;
+  }
+  // paper-3d as a periodic 60 degree sector about the axis: a sixth of the grains
+  // (docs/physics.md, "Periodic sectors"; `pileflow plan` says where a sector was measured
+  // to agree with the whole pile).
+  if (name == "paper-3d-sector") {
+    s.set_dimension(3);
+    s.set_fill_fraction(0.55);
+    s.set_sector_deg(60.0);
     return s;
   }
   if (name == "small-2d") {
