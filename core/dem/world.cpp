@@ -78,9 +78,12 @@ void World::prepare() {
   rebuild_neighbours();
   // The first evaluation gives the forces at the current time; springs do not advance.
   const double* inv_m = grains_.inverse_mass.data();
+  const bool post = config_.post_radius > 0.0;
   for (std::size_t i = 0; i < grains_.size(); ++i) {
     grains_.force[i] = weight(inv_m[i]);
     grains_.torque[i] = {};
+    // As every step starts its forces (kick_drift_and_measure).
+    if (post && inv_m[i] != 0.0 && near_post(i)) grains_.force[i] += post_force(i);
   }
   compute_forces(0.0, std::nullopt);
   prepared_ = true;
@@ -136,7 +139,7 @@ void World::kick_drift_and_measure(double half_dt, double t) {
       // The forces of the new positions start from the weight; the contacts add to it.
       f[i] = weight(inv_m[i]);
       torque[i] = {};
-      if (post) f[i] += post_force(i);
+      if (post && near_post(i)) f[i] += post_force(i);
       const Vec3 moved = x[i] - ref[i];
       const double d2 = dot(moved, moved);
       finite = finite && std::isfinite(d2) && std::isfinite(dot(v[i], v[i]));
@@ -190,9 +193,8 @@ void World::fold_images(std::optional<double> then_kick) {
 
 Vec3 World::post_force(std::size_t i) const {
   const Vec3& x = grains_.position[i];
-  const double a = 0.5 * grains_.diameter[i];
-  const double reach = config_.post_radius + a;
-  if (x.x * x.x + x.y * x.y >= reach * reach) return {};  // most grains: no square root
+  const double reach = config_.post_radius + 0.5 * grains_.diameter[i];
+  if (!near_post(i)) return {};
   const double rho = std::hypot(x.x, x.y);
   const double overlap = reach - rho;
   if (!(overlap > 0.0)) return {};

@@ -151,6 +151,13 @@ class World {
   // onto the owners, then the closing half kick (if given); the post's push on grain i.
   void place_images();
   void fold_images(std::optional<double> then_kick);
+  // Whether grain i's centre is within reach of the post (most grains are not: the test
+  // runs for every grain every step, so it stays inline and takes no square root).
+  bool near_post(std::size_t i) const {
+    const Vec3& x = grains_.position[i];
+    const double reach = config_.post_radius + 0.5 * grains_.diameter[i];
+    return x.x * x.x + x.y * x.y < reach * reach;
+  }
   Vec3 post_force(std::size_t i) const;
   void list_images();
 
