@@ -206,32 +206,34 @@ TEST(PlanSectors, OfferedOnlyWithinTheWholePilesSpread) {
   ASSERT_TRUE(p.choice.has_value());
   EXPECT_EQ(p.estimates[*p.choice].label, s60->label);
 
+  const auto on_disk = [&](double radius_mm, PlanQuantity quantity) {
+    proto::JobSpec spec = paper;
+    spec.set_disk_radius_mm(radius_mm);
+    return make_plan(spec, quantity, 0.5, m);
+  };
+  const auto expect_listed_not_offered = [](const Plan& plan, const std::string& label, const std::string& why) {
+    const FidelityEstimate* e = find_estimate(plan, label);
+    ASSERT_TRUE(e) << label;
+    EXPECT_FALSE(e->applicable) << label;
+    EXPECT_NE(e->note.find(why), std::string::npos) << e->note;
+  };
+  const std::string label60 = "dem dt=t_col/20 kn=1e4 sector 60 deg";
+  const std::string label180 = "dem dt=t_col/20 kn=1e4 sector 180 deg";
+
   // On a 20 mm disk the 60 degree sector speaks from the 15 mm comparison: 0.050 off
   // against a spread of 0.020, so it is listed and not offered.
-  proto::JobSpec mid = paper;
-  mid.set_disk_radius_mm(20.0);
-  const Plan q = make_plan(mid, PlanQuantity::profile, 0.5, m);
-  const FidelityEstimate* q60 = find_estimate(q, "dem dt=t_col/20 kn=1e4 sector 60 deg");
-  ASSERT_TRUE(q60);
-  EXPECT_FALSE(q60->applicable);
-  EXPECT_NE(q60->note.find("beyond its seed spread"), std::string::npos) << q60->note;
+  const Plan q = on_disk(20.0, PlanQuantity::profile);
+  expect_listed_not_offered(q, label60, "beyond its seed spread");
   ASSERT_TRUE(q.choice.has_value());
-  EXPECT_EQ(q.estimates[*q.choice].label, "dem dt=t_col/20 kn=1e4 sector 180 deg");
+  EXPECT_EQ(q.estimates[*q.choice].label, label180);
 
   // For c the 15 mm 60 degree fit failed (empty), and 180 is off by 0.05 <= 0.10.
-  const Plan c = make_plan(mid, PlanQuantity::c, 0.5, m);
-  EXPECT_FALSE(find_estimate(c, q60->label)->applicable);
-  EXPECT_NE(find_estimate(c, q60->label)->note.find("fit failed"), std::string::npos);
-  EXPECT_TRUE(find_estimate(c, "dem dt=t_col/20 kn=1e4 sector 180 deg")->applicable);
+  const Plan c = on_disk(20.0, PlanQuantity::c);
+  expect_listed_not_offered(c, label60, "fit failed");
+  EXPECT_TRUE(find_estimate(c, label180)->applicable);
 
   // Below the smallest measured disk: not measured there.
-  proto::JobSpec small = paper;
-  small.set_disk_radius_mm(12.0);
-  const Plan r = make_plan(small, PlanQuantity::profile, 0.5, m);
-  const FidelityEstimate* r180 = find_estimate(r, "dem dt=t_col/20 kn=1e4 sector 180 deg");
-  ASSERT_TRUE(r180);
-  EXPECT_FALSE(r180->applicable);
-  EXPECT_NE(r180->note.find("measured only on disks of R = 15 mm"), std::string::npos) << r180->note;
+  expect_listed_not_offered(on_disk(12.0, PlanQuantity::profile), label180, "measured only on disks of R = 15 mm");
 
   // A 2D job sees no sector.
   for (const auto& e : make_plan(preset("small-2d"), PlanQuantity::profile, 0.5, m).estimates) {
