@@ -233,10 +233,9 @@ int run_job_command(const RunArgs& args) {
     if (args.checkpoint_every_s > 0) hooks.checkpoint_every = std::chrono::duration<double>(args.checkpoint_every_s);
   }
   if (!args.export_lammps_dir.empty()) {
-    if (spec.model() != proto::MODEL_DEM) throw std::invalid_argument("--export-lammps needs model = dem");
-    if (spec.sector_deg() != 0.0) {
-      throw std::invalid_argument("--export-lammps needs sector_deg = 0 (LAMMPS has no periodic sector), not " +
-                                  std::to_string(spec.sector_deg()));
+    // Refused before the run, not after its settling.
+    if (const std::string why = job::lammps_export_refusal(spec); !why.empty()) {
+      throw std::invalid_argument("--export-lammps: " + why);
     }
     hooks.settled = [&](const dem::World& world) {
       fs::create_directories(args.export_lammps_dir);

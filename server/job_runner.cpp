@@ -58,10 +58,8 @@ void execute_job(Store& store, const CheckpointFiles& checkpoints, const JobFile
 
   // Written beside the store, never into it; a failure to write one is an error of the
   // job (its result would lack files it promises).
-  // Only for the linear law on the whole disk: the LAMMPS script has no counterpart of the
-  // other laws or of a periodic sector.
-  if (job.spec().model() == proto::MODEL_DEM && job.spec().contact_law() == proto::CONTACT_LAW_LINEAR &&
-      job.spec().sector_deg() == 0.0) {
+  // Only where the job has a LAMMPS counterpart (job::lammps_export_refusal).
+  if (job::lammps_export_refusal(job.spec()).empty()) {
     hooks.settled = [&](const dem::World& world) {
       for (const auto& [name, content] : job::lammps_export(job.spec(), world)) files.write(id, name, content);
     };

@@ -27,6 +27,18 @@ std::uint64_t ramp_steps(const dem::World& world) {
 
 }  // namespace
 
+std::string lammps_export_refusal(const proto::JobSpec& spec) {
+  if (spec.model() != proto::MODEL_DEM) return "LAMMPS export needs model = dem";
+  if (spec.contact_law() != proto::CONTACT_LAW_LINEAR) {
+    return "LAMMPS export needs contact_law = linear (LAMMPS has no counterpart of the other laws' damping), not " +
+           enum_short_name(*proto::ContactLaw_descriptor()->FindValueByNumber(spec.contact_law()));
+  }
+  if (spec.sector_deg() != 0.0) {
+    return "LAMMPS export needs sector_deg = 0 (LAMMPS has no periodic sector), not " + format_number(spec.sector_deg());
+  }
+  return "";
+}
+
 std::string lammps_analyze_command(const proto::JobSpec& spec, const dem::World& settled) {
   const units::LabScale scale = scale_of(spec);
   const double time_unit_s = scale.time_to_lab(1.0);

@@ -15,6 +15,12 @@ inline constexpr const char* kLammpsData = "pile.data";
 inline constexpr const char* kLammpsInput = "in.pile";
 inline constexpr const char* kLammpsDump = "dump.pile.gz";
 
+// Why a job cannot be exported to LAMMPS, or empty where it can: a DEM job with the
+// linear contact law on the whole disk (LAMMPS has no counterpart of the Hertz-Mindlin
+// law's damping, nor periodicity in an angle). The daemon and `pileflow run
+// --export-lammps` both ask this before the job runs.
+std::string lammps_export_refusal(const proto::JobSpec& spec);
+
 // `settled` is the world handed to Hooks::settled. Files by name: pile.data, in.pile.
 std::map<std::string, std::string> lammps_export(const proto::JobSpec& spec, const dem::World& settled);
 

@@ -71,6 +71,27 @@ TEST(Cli, HertzMindlinJobRuns) {
 }
 
 // Our own formats refuse a key they do not know, naming it: a JobSpec file and a scene.
+// --export-lammps for a job LAMMPS has no counterpart of is refused before the run (it was
+// once refused only once the pile had settled, or never for the Hertz-Mindlin law), and
+// nothing is written.
+TEST(Cli, LammpsExportRefusedUpFront) {
+  const fs::path dir = fs::temp_directory_path() / ("pileflow_cli_lmp_" + std::to_string(::getpid()));
+  const std::string run = kBinary + " run --preset small-2d --export-lammps " + (dir / "lmp").string();
+  const Ran hertz = shell(run + " --set contact_law=hertz_mindlin --set youngs_modulus=1e6");
+  EXPECT_EQ(hertz.status, 2) << hertz.out;
+  EXPECT_NE(hertz.out.find("contact_law = linear"), std::string::npos) << hertz.out;
+  EXPECT_NE(hertz.out.find("not hertz_mindlin"), std::string::npos) << hertz.out;
+  const Ran sector = shell(kBinary + " run --preset small-3d --set disk_radius_mm=10 --set sector_deg=90 --export-lammps " +
+                           (dir / "lmp").string());
+  EXPECT_EQ(sector.status, 2) << sector.out;
+  EXPECT_NE(sector.out.find("sector_deg = 0"), std::string::npos) << sector.out;
+  const Ran ndt = shell(run + " --set model=ndt --set ndt_c=0.05 --set ndt_mu=0.3");
+  EXPECT_EQ(ndt.status, 2) << ndt.out;
+  EXPECT_NE(ndt.out.find("model = dem"), std::string::npos) << ndt.out;
+  EXPECT_FALSE(fs::exists(dir / "lmp"));
+  fs::remove_all(dir);
+}
+
 TEST(Cli, UnknownKeysInSpecAndSceneFilesAreRefusedByName) {
   const fs::path dir = fs::temp_directory_path() / ("pileflow_cli_keys_" + std::to_string(::getpid()));
   fs::create_directories(dir);
