@@ -62,7 +62,10 @@ double flux_at(const ProfileGrid& grid, const std::vector<double>& h_before,
   if (grid.size < 2 || !(r_mm > 0.0) || r_mm < grid.r(0) || r_mm > grid.r(grid.size - 1)) return nan;
 
   std::vector<double> change(grid.size);
-  for (std::size_t i = 0; i < grid.size; ++i) change[i] = h_after[i] - h_before[i];
+  for (std::size_t i = 0; i < grid.size; ++i) {
+    change[i] = h_after[i] - h_before[i];
+    if (!std::isfinite(change[i]) && grid.r(i) < grid.wall_radius_mm) change[i] = 0.0;
+  }
   const auto last = static_cast<std::size_t>(std::ceil((r_mm - grid.r0_mm) / grid.pitch_mm));
   const std::size_t longest_gap = bridge_gaps(change, std::min(last, grid.size - 1));
   if (static_cast<double>(longest_gap) * grid.pitch_mm > flux_max_gap_mm) return nan;

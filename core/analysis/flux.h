@@ -17,7 +17,8 @@ inline constexpr double flux_max_gap_mm = 1.0;
 //   planar:       q = -(1/dt)     ∫_0^r [h_after - h_before] dx'
 // The integrand is linear between grid points (integrated exactly); between r = 0 and the
 // first grid point it is held at its first value. NaN when r is outside the grid or a gap
-// is too long.
+// is too long. Empty bins inside the grid's wall_radius_mm (a sector's post) change by 0:
+// no material can be there, and none crosses the wall.
 double flux_at(const ProfileGrid& grid, const std::vector<double>& h_before,
                const std::vector<double>& h_after, double dt_s, double r_mm);
 

@@ -24,6 +24,9 @@ struct ProfileGrid {
   double r0_mm = 0.0;
   double pitch_mm = 0.5;
   std::size_t size = 0;
+  // A wall on the axis (a periodic sector's post) of this radius: no material stands
+  // inside it, so an empty bin there is a known zero, not a missing value (flux_at).
+  double wall_radius_mm = 0.0;
   double r(std::size_t i) const { return r0_mm + static_cast<double>(i) * pitch_mm; }
 };
 

@@ -69,7 +69,10 @@ analysis::Geometry geometry_of(const proto::JobSpec& spec) {
 }
 
 analysis::ProfileGrid profile_grid(const proto::JobSpec& spec) {
-  return analysis::pile_profile_grid(geometry_of(spec), spec.disk_radius_mm(), spec.grain_diameter_mm());
+  analysis::ProfileGrid grid =
+      analysis::pile_profile_grid(geometry_of(spec), spec.disk_radius_mm(), spec.grain_diameter_mm());
+  grid.wall_radius_mm = sector_post_radius_mm(spec);  // 0 for the whole disk
+  return grid;
 }
 
 double lab_time(const World& world, const units::LabScale& scale) {
@@ -258,7 +261,8 @@ JobState decode_state(ByteReader& in, const CheckpointBounds& bounds, int thread
   DemRecord& r = s.record;
   r.series.grid = in.get<analysis::ProfileGrid>();  // a scoped enum: any stored value is representable
   if (r.series.grid.geometry != bounds.grid.geometry || !same_bits(r.series.grid.r0_mm, bounds.grid.r0_mm) ||
-      !same_bits(r.series.grid.pitch_mm, bounds.grid.pitch_mm) || r.series.grid.size != bounds.grid.size) {
+      !same_bits(r.series.grid.pitch_mm, bounds.grid.pitch_mm) || r.series.grid.size != bounds.grid.size ||
+      !same_bits(r.series.grid.wall_radius_mm, bounds.grid.wall_radius_mm)) {
     refuse("the profile grid differs from the spec's");
   }
   const std::size_t bins = bounds.grid.size;

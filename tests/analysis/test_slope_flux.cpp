@@ -115,6 +115,27 @@ TEST(Flux, ShortDropoutGapsAreBridgedAndLongOnesRefused) {
   EXPECT_NEAR(flux_at(lab_grid, before, after, dt, 4.0), 4.0, 1e-9);  // the gap lies beyond r
 }
 
+// A sector's post (ProfileGrid::wall_radius_mm): its bins are empty in every frame, and
+// the flux outside is that of a pile lowering uniformly outside the wall only,
+// q = -(1/(r dt)) dh (r² - w²)/2 for a drop dh at r > w (mass conservation with no flux
+// through the wall). Without the wall radius those empty bins are a 1.5 mm gap: NaN.
+TEST(Flux, EmptyBinsInsideASectorsPostChangeByNothing) {
+  ProfileGrid grid = sim_grid;  // bins of 0.5 mm from 0.25 mm
+  grid.geometry = Geometry::axisymmetric;
+  const double wall = 1.75, dt = 0.1, drop = 0.1;
+  auto before = sample(grid, [](double r) { return 10 - 0.2 * r; });
+  auto after = sample(grid, [&](double r) { return 10 - drop - 0.2 * r; });
+  for (std::size_t i = 0; grid.r(i) < wall; ++i) before[i] = after[i] = std::nan("");
+  EXPECT_TRUE(std::isnan(flux_at(grid, before, after, dt, 10.0)));
+  grid.wall_radius_mm = wall;
+  // The change is linear between bin centres: 0 at the last bin inside the wall (1.25 mm),
+  // -drop at the first outside (1.75 mm) and beyond; its integral with weight r.
+  const double first = grid.r(3);  // 1.75
+  const double lowered = drop * (10.0 * 10.0 - first * first) / 2.0 +
+                         drop * (first - grid.r(2)) * (2.0 * first + grid.r(2)) / 6.0;  // the ramp from 1.25 to 1.75
+  EXPECT_NEAR(flux_at(grid, before, after, dt, 10.0), lowered / (10.0 * dt), 1e-9);
+}
+
 TEST(Transport, HeightAndSlopeFromTheMeanProfileAndVbarIsQOverH) {
   const auto before = sample(lab_grid, [](double x) { return 20 - 0.4 * x; });
   const auto after = sample(lab_grid, [](double x) { return 19.9 - 0.4 * x; });
