@@ -10,9 +10,9 @@
 #include <google/protobuf/descriptor.h>
 #include <google/protobuf/io/coded_stream.h>
 #include <google/protobuf/io/zero_copy_stream_impl_lite.h>
+#include <google/protobuf/reflection.h>
 
 #include "core/dem/world.h"
-#include <google/protobuf/reflection.h>
 
 namespace pileflow::job {
 namespace {
@@ -180,18 +180,13 @@ proto::JobSpec preset(const std::string& name) {
   if (name == "paper-2d") {
     return s;
   }
-  if (name == "paper-3d") {
+  // paper-3d-sector: paper-3d as a periodic 60 degree sector about the axis, a sixth of
+  // the grains (docs/physics.md, "Periodic sectors"; `pileflow plan` says where a sector
+  // was measured to agree with the whole pile).
+  if (name == "paper-3d" || name == "paper-3d-sector") {
     s.set_dimension(3);
     s.set_fill_fraction(0.55);
-    return s;
-  }
-  // paper-3d as a periodic 60 degree sector about the axis: a sixth of the grains
-  // (docs/physics.md, "Periodic sectors"; `pileflow plan` says where a sector was measured
-  // to agree with the whole pile).
-  if (name == "paper-3d-sector") {
-    s.set_dimension(3);
-    s.set_fill_fraction(0.55);
-    s.set_sector_deg(60.0);
+    if (name == "paper-3d-sector") s.set_sector_deg(60.0);
     return s;
   }
   if (name == "small-2d") {
