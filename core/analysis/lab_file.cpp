@@ -107,6 +107,14 @@ LabProfiles read_lab_profiles(std::istream& in, const std::string& source) {
   if (keys.count("first_pixel_r_mm")) number_key("first_pixel_r_mm", h.first_pixel_r_mm, false);
   if (keys.count("flux_window_s")) number_key("flux_window_s", h.flux_window_s, true);
   if (keys.count("slope_half_window_mm")) number_key("slope_half_window_mm", h.slope_half_window_mm, true);
+  if (keys.count("wall_radius_mm")) {
+    number_key("wall_radius_mm", h.wall_radius_mm, false);
+    if (h.wall_radius_mm < 0.0) {
+      fail(keys.at("wall_radius_mm").second,
+           "header key 'wall_radius_mm' must be 0 or more (the radius of a wall on the axis), found " +
+               keys.at("wall_radius_mm").first);
+    }
+  }
   if (keys.count("analysis_r_mm")) {
     const auto& [text, at] = keys.at("analysis_r_mm");
     for (const auto& cell : split_cells(text)) {
@@ -127,7 +135,7 @@ LabProfiles read_lab_profiles(std::istream& in, const std::string& source) {
     }
   }
   const std::size_t pixels = names.size() - 1;
-  out.series.grid = ProfileGrid{h.geometry, h.first_pixel_r_mm, h.pixel_pitch_mm, pixels};
+  out.series.grid = ProfileGrid{h.geometry, h.first_pixel_r_mm, h.pixel_pitch_mm, pixels, h.wall_radius_mm};
 
   constexpr double dropout = std::numeric_limits<double>::quiet_NaN();
   while (std::getline(in, line)) {
@@ -183,6 +191,7 @@ std::string write_lab_profiles(const LabProfiles& profiles) {
   }
   if (h.flux_window_s > 0) key("flux_window_s", number_text(h.flux_window_s));
   if (h.slope_half_window_mm > 0) key("slope_half_window_mm", number_text(h.slope_half_window_mm));
+  if (h.wall_radius_mm > 0) key("wall_radius_mm", number_text(h.wall_radius_mm));
   out += "t_s";
   for (std::size_t i = 0; i < profiles.series.grid.size; ++i) out += ",h_" + std::to_string(i);
   out += "\n";

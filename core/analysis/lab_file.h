@@ -24,6 +24,9 @@ struct LabHeader {
   std::vector<double> analysis_r_mm{};  // empty: not in the file
   double flux_window_s = 0.0;         // 0: not in the file
   double slope_half_window_mm = 0.0;  // 0: not in the file
+  // Optional: a wall on the axis of this radius (a periodic sector's post, mm; 0: none).
+  // Empty pixels inside it hold no material (ProfileGrid::wall_radius_mm).
+  double wall_radius_mm = 0.0;
 };
 
 struct LabProfiles {

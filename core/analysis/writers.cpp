@@ -27,6 +27,7 @@ std::string profiles_csv(const ProfileSeries& series, LabHeader header) {
   header.geometry = series.grid.geometry;
   header.pixel_pitch_mm = series.grid.pitch_mm;
   header.first_pixel_r_mm = series.grid.r0_mm;
+  header.wall_radius_mm = series.grid.wall_radius_mm;
   return write_lab_profiles(LabProfiles{header, series});
 }
 

@@ -4,7 +4,9 @@
 
 #include <gtest/gtest.h>
 
+#include "core/analysis/flux.h"
 #include "core/analysis/lab_file.h"
+#include "core/analysis/writers.h"
 
 namespace pileflow::analysis {
 namespace {
@@ -54,6 +56,41 @@ TEST(LabFile, WriterRoundTrips) {
   EXPECT_EQ(q.series.h_mm[1][1], 2.0);
   EXPECT_TRUE(std::isnan(q.series.h_mm[0][1]));
   EXPECT_EQ(q.header.frequency_hz, 200.0);
+}
+
+// A sector job's profiles (its post's bins empty in every frame) read back from the file
+// the job writes: the wall comes back with them, and with it the flux across the post
+// (without it the empty bins are a 1.5 mm gap and q is NaN; test_slope_flux.cpp has the
+// analytic value).
+TEST(LabFile, ASectorsPostComesBackFromTheFileAndSoDoesItsFlux) {
+  ProfileSeries series;
+  series.grid = ProfileGrid{Geometry::axisymmetric, 0.25, 0.5, 30, 1.75};
+  series.t_s = {0.0, 0.1};
+  for (double drop : {0.0, 0.1}) {
+    std::vector<double> h(series.grid.size);
+    for (std::size_t i = 0; i < h.size(); ++i) h[i] = series.grid.r(i) < 1.75 ? std::nan("") : 10 - drop - 0.2 * series.grid.r(i);
+    series.h_mm.push_back(h);
+  }
+  LabHeader h;
+  h.pixel_pitch_mm = 0.5;
+  h.frame_rate_hz = 10;
+  h.amplitude_mm = 0.04;
+  h.frequency_hz = 200;
+  h.grain_diameter_mm = 0.5;
+  h.repose_slope = 0.4;
+  h.disk_radius_mm = 15;
+  const std::string text = profiles_csv(series, h);
+  EXPECT_NE(text.find("# wall_radius_mm: 1.75\n"), std::string::npos);
+  const LabProfiles back = read(text);
+  EXPECT_EQ(back.series.grid.wall_radius_mm, 1.75);
+  const double q = flux_at(series.grid, series.h_mm[0], series.h_mm[1], 0.1, 10.0);
+  ASSERT_TRUE(std::isfinite(q));
+  EXPECT_EQ(flux_at(back.series.grid, back.series.h_mm[0], back.series.h_mm[1], 0.1, 10.0), q);
+  // A whole disk writes no wall, and reads back none.
+  series.grid.wall_radius_mm = 0;
+  EXPECT_EQ(profiles_csv(series, h).find("wall_radius_mm"), std::string::npos);
+  EXPECT_EQ(error_of(header + "# wall_radius_mm: -1\nt_s,h_0\n0,1\n"),
+            "p.csv:10: header key 'wall_radius_mm' must be 0 or more (the radius of a wall on the axis), found -1");
 }
 
 TEST(LabFile, EmptyFile) {
