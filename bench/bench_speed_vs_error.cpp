@@ -53,6 +53,7 @@
 #include "core/analysis/lab_file.h"
 #include "core/analysis/replicates.h"
 #include "core/analysis/simulation.h"
+#include "core/job/outputs.h"
 #include "core/job/run.h"
 #include "core/job/spec.h"
 #include "core/ndt/calibrate.h"
@@ -92,18 +93,6 @@ struct RunRecord {
   double grains = 0, steps = 0, settle_s = 0, repose_slope = nan;
 };
 
-analysis::SimulationOptions analysis_options(const proto::JobSpec& spec, double repose_slope) {
-  analysis::SimulationOptions o;
-  o.geometry = spec.dimension() == 2 ? analysis::Geometry::planar : analysis::Geometry::axisymmetric;
-  o.radii_mm = job::analysis_radii_mm(spec);
-  o.slope_half_window_mm = spec.slope_half_window_mm();
-  o.flux_window_s = spec.flux_window_s();
-  o.v_vib_mm_s = spec.amplitude_mm() * 2.0 * M_PI * spec.frequency_hz();
-  o.repose_slope = repose_slope;
-  o.grain_d_mm = spec.grain_diameter_mm();
-  return o;
-}
-
 analysis::ProfileSeries read_profiles(const std::string& csv, const std::string& name) {
   std::istringstream in(csv);
   return analysis::read_lab_profiles(in, name).series;
@@ -121,7 +110,7 @@ RunRecord run_dem(proto::JobSpec spec) {
   r.settle_s = out.summary.value("settle_time_s", 0.0);
   r.repose_slope = out.result.repose_slope();
   // Bulk fits only (the velocity profiles give c0 and a, which are not compared here).
-  r.analysis = analysis::analyze_simulation(r.series, {}, analysis_options(spec, r.repose_slope));
+  r.analysis = analysis::analyze_simulation(r.series, {}, job::analysis_options(spec, r.repose_slope));
   return r;
 }
 
@@ -130,7 +119,7 @@ RunRecord run_ndt(const ndt::Problem& problem, const proto::JobSpec& spec) {
   const ndt::Solution solution = ndt::solve(problem);
   RunRecord r;
   r.series = solution.profiles;
-  r.analysis = analysis::analyze_simulation(r.series, {}, analysis_options(spec, problem.law.mu));
+  r.analysis = analysis::analyze_simulation(r.series, {}, job::analysis_options(spec, problem.law.mu));
   r.timing = watch.elapsed();
   r.steps = static_cast<double>(solution.stats.steps);
   r.repose_slope = problem.law.mu;

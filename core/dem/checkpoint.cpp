@@ -11,7 +11,8 @@ namespace {
 // touching flag per pair; per grain its owner (sector images), and the sector in the
 // configuration. Format 2 ("PFW2") had neither; format 1 ("PFW1") kept per-pair forces and
 // per-grain pair ends. Both are refused by name.
-constexpr std::uint32_t kMagic = 0x33574650;
+constexpr std::uint32_t kMagic = 0x34574650;  // format 4: WorldConfig has removal_depth
+constexpr std::uint32_t kMagicFormat3 = 0x33574650;
 constexpr std::uint32_t kMagicFormat2 = 0x32574650;
 constexpr std::uint32_t kMagicFormat1 = 0x31574650;
 }
@@ -40,9 +41,10 @@ void WorldCodec::write(const World& w, ByteWriter& out) {
 
 World WorldCodec::read(ByteReader& in, int threads) {
   const auto magic = in.get<std::uint32_t>();
-  if (magic == kMagicFormat1 || magic == kMagicFormat2) {
-    throw std::runtime_error("checkpoint is in world format " + std::string(magic == kMagicFormat1 ? "1" : "2") +
-                             ", written by an older pileflow; this build reads format 3 only");
+  if (magic == kMagicFormat1 || magic == kMagicFormat2 || magic == kMagicFormat3) {
+    throw std::runtime_error("checkpoint is in world format " +
+                             std::string(magic == kMagicFormat1 ? "1" : magic == kMagicFormat2 ? "2" : "3") +
+                             ", written by an older pileflow; this build reads format 4 only");
   }
   if (magic != kMagic) throw std::runtime_error("not a pileflow world checkpoint");
   const auto config_read = in.get<WorldConfig>();

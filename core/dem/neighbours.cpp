@@ -73,7 +73,8 @@ void World::rebuild_neighbours() {
   // that the two are never held at once (the rebuild's peak memory).
   contacts_ = ContactList{};
 
-  // Removal: grains below the floor top beyond the disk edge, and requested ones.
+  // Removal: grains below the floor top beyond the disk edge, grains under the floor
+  // (removal_depth), and requested ones.
   std::sort(pending_removal_.begin(), pending_removal_.end());
   const std::size_t n_all = grains_.size();
   std::vector<std::uint8_t> keep(n_all, 1);
@@ -82,7 +83,7 @@ void World::rebuild_neighbours() {
     if (is_image(grains_.kind[i])) keep[i] = 0;  // made anew below
     if (grains_.kind[i] != GrainKind::free) continue;
     const Vec3& x = grains_.position[i];
-    const bool left_disk = x.z < 0.0 && x.x * x.x + x.y * x.y > r2_limit;
+    const bool left_disk = (x.z < 0.0 && x.x * x.x + x.y * x.y > r2_limit) || x.z < -config_.removal_depth;
     const bool requested =
         std::binary_search(pending_removal_.begin(), pending_removal_.end(), grains_.id[i]);
     if (left_disk || requested) {

@@ -107,7 +107,7 @@ void append_row(std::string& out, const char* format, auto... values) {
 ParsedScene parse_scene(const json& scene, int threads) {
   if (!scene.is_object()) refuse("scene", "not an object", "a JSON object");
   refuse_unknown_keys(scene, "", {"dimension", "contact", "gravity", "dt_fraction", "max_overlap_fraction",
-                                  "duration", "output_interval", "floor", "removal_radius", "grains"});
+                                  "duration", "output_interval", "floor", "removal_radius", "removal_depth", "grains"});
   ParsedScene out;
   WorldConfig& config = out.scene.config;
   const double dimension = number(scene, "dimension", "", 3, 2, 3);
@@ -125,6 +125,8 @@ ParsedScene parse_scene(const json& scene, int threads) {
   // job removes grains that left its disk; without it grains that fall off the floor are
   // kept and followed for ever.
   if (scene.contains("removal_radius")) config.removal_radius = number(scene, "removal_radius", "", 0.0, 0.0, 1e7);
+  // And grains under the floor (below z = -removal_depth) wherever they are.
+  if (scene.contains("removal_depth")) config.removal_depth = number(scene, "removal_depth", "", 0.0, 0.0, 1e7);
   out.scene.duration = number(scene, "duration", "", 1.0, 0.0, 1e7);
   out.scene.output_interval = number(scene, "output_interval", "", 0.01, 1e-9, 1e7);
   const json floor = scene.value("floor", json::object());

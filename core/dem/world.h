@@ -33,6 +33,11 @@ struct WorldConfig {
   // Free grains whose centre is below z = 0 and farther than this from the z axis leave
   // the disk (SPEC §6) and are removed at the next neighbour rebuild.
   double removal_radius = std::numeric_limits<double>::infinity();
+  // Free grains whose centre is below z = -removal_depth are removed at the next rebuild
+  // wherever they are: only a grain that went round the disk edge gets under the floor,
+  // and there it falls for ever (and one such runaway grain, rebuilding the neighbour
+  // lists every step over a grid stretched to its depth, slowed a whole job several times).
+  double removal_depth = std::numeric_limits<double>::infinity();
   // Blow-up: an overlap above this fraction of the smaller diameter stops the run.
   double max_overlap_fraction = 0.25;
   FloorMotion floor;

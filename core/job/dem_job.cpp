@@ -29,7 +29,7 @@ using dem::Vec3;
 using dem::World;
 
 // "PFJ3": magic, the id of the build that wrote it, the spec hash, the job state, its world
-// (world format 2), and an FNV-1a 64 checksum of everything before it. FNV-1a detects every
+// (core/dem/checkpoint.cpp, versioned on its own), and an FNV-1a 64 checksum of everything before it. FNV-1a detects every
 // single-byte change with certainty (each step XORs a byte into the state and multiplies by
 // an odd constant, a bijection mod 2^64), and the length check every cut. Formats 1 and 2
 // (no build id, no checksum) are refused by name; a refused checkpoint starts the job over.
@@ -301,7 +301,7 @@ JobState decode_state(ByteReader& in, const CheckpointBounds& bounds, int thread
   const dem::WorldConfig& got = s.world->config();
   const dem::WorldConfig& want = bounds.config;
   if (got.dimension != want.dimension || !dem::same_bits(got.law, want.law) || !same_bits(got.dt, want.dt) || !same_bits(got.gravity, want.gravity) || !same_bits(got.skin, want.skin) ||
-      !same_bits(got.removal_radius, want.removal_radius) || !same_bits(got.sector_angle, want.sector_angle) ||
+      !same_bits(got.removal_radius, want.removal_radius) || !same_bits(got.removal_depth, want.removal_depth) || !same_bits(got.sector_angle, want.sector_angle) ||
       !same_bits(got.post_radius, want.post_radius) ||
       !same_bits(got.max_overlap_fraction, want.max_overlap_fraction) ||
       !same_bits(got.floor.amplitude, want.floor.amplitude) ||
@@ -359,6 +359,9 @@ dem::WorldConfig world_config(const proto::JobSpec& spec) {
   config.removal_radius = radius;
   config.floor.amplitude = scale.length_to_core(spec.amplitude_mm());
   config.floor.angular_frequency = 2.0 * std::numbers::pi * scale.frequency_to_core(spec.frequency_hz());
+  // Under the floor (its grains' centres at z = -1/2, moving by A): two diameters plus the
+  // excursion down, where no grain can be that is still on the disk.
+  config.removal_depth = 2.0 + config.floor.max_excursion();
   // Placeholder ramp far in the future until settling ends (then set for real).
   config.floor.ramp_start = std::numeric_limits<double>::infinity();
   config.sector_angle = sector_angle(spec);

@@ -94,10 +94,10 @@ ndt 3D 400 cells dt=5ms,ndt,3,,,400,5,t0,1,0,100,0,0.005974,0.0059778,0.649374,0
 constexpr const char* kSectorTable = R"csv(
 # bench_speed_vs_error --sectors --sector-radius 15 --sector-duration 0.5 --seeds 3 --reference-seeds 3: the whole pile and periodic sectors; errors relative, against the whole pile's seed mean
 label,model,dimension,dt_fraction,stiffness_kn,cells,ndt_dt_ms,initial,runs,grains,steps,settle_s,cpu_s,wall_s,h_l2_mean,h_l2_run,c,mu,c_err_mean,mu_err_mean,c_err_run,mu_err_run,calibration,sector_deg,disk_radius_mm
-dem 3D dt=t_col/20 kn=1e4,dem,3,20,10000,,,,3,27786,177660,0.663056,305.638,308.754,0,0.00916328,0.0104235,0.234462,0,0,0.160424,0.0230223,,0,15
-dem 3D dt=t_col/20 kn=1e4 sector 180 deg,dem,3,20,10000,,,,3,13742.7,176313,0.652342,171.125,172.178,0.00762681,0.0123564,0.0113817,0.237703,0.0919279,0.0138204,0.249544,0.0405527,,180,15
-dem 3D dt=t_col/20 kn=1e4 sector 90 deg,dem,3,20,10000,,,,3,6790.67,165088,0.563062,78.5074,78.55,0.012772,0.0181244,,0.351361,,0.498581,,0.500387,,90,15
-dem 3D dt=t_col/20 kn=1e4 sector 60 deg,dem,3,20,10000,,,,3,4450.33,159850,0.521397,51.0879,51.1331,0.0323314,0.034999,,0.34936,,0.490047,,0.491356,,60,15
+dem 3D dt=t_col/20 kn=1e4,dem,3,20,10000,,,,3,27786,177660,0.663056,342.839,381.713,0,0.00916328,0.0104235,0.234462,0,0,0.160424,0.0230223,,0,15
+dem 3D dt=t_col/20 kn=1e4 sector 180 deg,dem,3,20,10000,,,,3,13742.7,191130,0.770192,175.273,192.182,0.00972772,0.01359,0.00790624,0.22067,0.2415,0.0588252,0.536795,0.106174,,180,15
+dem 3D dt=t_col/20 kn=1e4 sector 90 deg,dem,3,20,10000,,,,3,6790.67,179756,0.679721,77.5478,85.3741,0.00947632,0.0152574,0.00729378,0.223144,0.300257,0.0482744,0.344858,0.0550024,,90,15
+dem 3D dt=t_col/20 kn=1e4 sector 60 deg,dem,3,20,10000,,,,3,4450.33,174517,0.638057,45.6288,53.6267,0.0244054,0.0295692,0.0151837,0.251105,0.456672,0.0709827,3.48524,0.585143,,60,15
 )csv";
 
 PlanModel default_plan_model() { return plan_model_from_csv(std::string(kMeasuredTable) + kSectorTable); }
@@ -336,7 +336,7 @@ Plan make_plan(const proto::JobSpec& spec, PlanQuantity quantity, double toleran
       } else if (!(bias <= spread)) {
         e.applicable = false;
         char text[160];
-        std::snprintf(text, sizeof text, "off the whole pile by %.3f, beyond its seed spread %.3f (%s)", bias, spread,
+        std::snprintf(text, sizeof text, "off the whole pile by %.2g, beyond its seed spread %.2g (%s)", bias, spread,
                       where.c_str());
         e.note = text;
       } else {

@@ -9,7 +9,8 @@ namespace pileflow::util {
 // Bump whenever a change may alter any stored result (state_hash, fits, profiles): the
 // physics, the integrator, the analysis, or merely the order of floating-point operations.
 // A submit of a spec whose stored result has another physics version runs anew.
-inline constexpr int kPhysicsVersion = 1;
+// 2: grains that get under the floor are removed (a job where one did changes).
+inline constexpr int kPhysicsVersion = 2;
 
 struct BuildInfo {
   std::string version;     // project version, e.g. 0.1.0

@@ -1,6 +1,7 @@
 // Scene files: an unknown key anywhere is refused with its name (a misspelt key, or a
 // contact law this version does not have, must not run with the defaults), and
-// removal_radius removes grains that fall off the floor as a job removes them at its disk.
+// removal_radius removes grains that fall off the floor as a job removes them at its disk,
+// and removal_depth those under the floor wherever they are.
 #include <gtest/gtest.h>
 
 #include <string>
@@ -79,6 +80,33 @@ TEST(Scene, RemovalRadiusRemovesGrainsThatFellOffTheFloor) {
   const ParsedScene keeping = after_fall(falling_grain_scene());
   EXPECT_EQ(keeping.world->removed().count, 0U);
   EXPECT_EQ(keeping.world->free_grain_count(), 1U);
+}
+
+// A grain under the floor inside the removal radius (one that went round the floor's edge)
+// is never removed by the radius, and falls for ever; removal_depth removes it. At t = 3 the
+// free fall has it at z = 0.5 - 9/2 = -4 (g = 1): removed below a depth of 3, kept by 5.
+TEST(Scene, RemovalDepthRemovesAGrainUnderTheFloorWhereverItIs) {
+  const auto after_fall = [](const json& scene) {
+    ParsedScene parsed = parse_scene(scene, 1);
+    parsed.world->prepare();
+    parsed.world->advance_to(3.0);
+    parsed.world->request_rebuild();
+    parsed.world->step();
+    return parsed;
+  };
+  json inside = falling_grain_scene();
+  inside["removal_radius"] = 5.0;  // r = 3: within it
+  EXPECT_EQ(after_fall(inside).world->free_grain_count(), 1U);
+  json shallow = inside;
+  shallow["removal_depth"] = 3.0;
+  const ParsedScene removed = after_fall(shallow);
+  EXPECT_EQ(removed.world->removed().count, 1U);
+  EXPECT_EQ(removed.world->free_grain_count(), 0U);
+  json deep = inside;
+  deep["removal_depth"] = 5.0;
+  EXPECT_EQ(after_fall(deep).world->free_grain_count(), 1U);
+  deep["removal_depth"] = -1.0;
+  EXPECT_NE(refusal(deep).find("removal_depth"), std::string::npos) << refusal(deep);
 }
 
 }  // namespace
