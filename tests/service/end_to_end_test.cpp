@@ -242,11 +242,17 @@ TEST(Service, IdenticalSpecAndSweepAndFairShare) {
   const std::int64_t bob_id = bobs["id"];
   const auto bob_done = wait_for_job(daemon, bob_id);
   EXPECT_EQ(bob_done["state"], "succeeded");
-  int alice_started = 0;
+  // With one worker: between bob's submit and his job's start, at most the alice job that
+  // was being taken from the queue as he submitted may start (times from the store, so a
+  // slow machine that runs several of alice's jobs before bob submits does not matter).
+  const double bob_submitted = bob_done["submitted_unix"], bob_started = bob_done["started_unix"];
+  int alice_started_in_between = 0;
   for (const auto& job : daemon.client_json({"ls", "--owner", "alice", "--limit", "100"})) {
-    if (job["state"] != "queued") ++alice_started;
+    if (job["state"] == "queued") continue;
+    const double started = daemon.client_json({"show", std::to_string(job["id"].get<std::int64_t>())})["started_unix"];
+    if (started > bob_submitted && started < bob_started) ++alice_started_in_between;
   }
-  EXPECT_LE(alice_started, 2) << "bob waited behind alice's sweep";
+  EXPECT_LE(alice_started_in_between, 1) << "bob waited behind alice's sweep";
   EXPECT_EQ(daemon.client_json({"ls", "--owner", "bob"}).size(), 1u);
   EXPECT_EQ(daemon.client_json({"ls", "--state", "succeeded"}).size() >= 1u, true);
   for (const auto& id : sweep["ids"]) daemon.client({"cancel", std::to_string(id.get<std::int64_t>())}, alice);
