@@ -23,6 +23,16 @@ json falling_grain_scene() {
                                     {"x": [1, 0, -0.5], "d": 1.0, "floor": true}]})");
 }
 
+// The world after the fall (to t = 3) and one rebuild (where removals happen).
+ParsedScene after_fall(const json& scene) {
+  ParsedScene parsed = parse_scene(scene, 1);
+  parsed.world->prepare();
+  parsed.world->advance_to(3.0);
+  parsed.world->request_rebuild();
+  parsed.world->step();
+  return parsed;
+}
+
 std::string refusal(const json& scene) {
   try {
     parse_scene(scene, 1);
@@ -62,15 +72,6 @@ TEST(Scene, RemovalRadiusRemovesGrainsThatFellOffTheFloor) {
   // without it, it is still there at the end.
   const SceneOutput kept = run_scene(falling_grain_scene(), 1);
   EXPECT_EQ(kept.grains, 3U);
-  // The world after the fall and one rebuild (where removals happen).
-  const auto after_fall = [](const json& scene) {
-    ParsedScene parsed = parse_scene(scene, 1);
-    parsed.world->prepare();
-    parsed.world->advance_to(3.0);
-    parsed.world->request_rebuild();
-    parsed.world->step();
-    return parsed;
-  };
   json removing = falling_grain_scene();
   removing["removal_radius"] = 2.0;
   const ParsedScene removed = after_fall(removing);
@@ -86,14 +87,6 @@ TEST(Scene, RemovalRadiusRemovesGrainsThatFellOffTheFloor) {
 // is never removed by the radius, and falls for ever; removal_depth removes it. At t = 3 the
 // free fall has it at z = 0.5 - 9/2 = -4 (g = 1): removed below a depth of 3, kept by 5.
 TEST(Scene, RemovalDepthRemovesAGrainUnderTheFloorWhereverItIs) {
-  const auto after_fall = [](const json& scene) {
-    ParsedScene parsed = parse_scene(scene, 1);
-    parsed.world->prepare();
-    parsed.world->advance_to(3.0);
-    parsed.world->request_rebuild();
-    parsed.world->step();
-    return parsed;
-  };
   json inside = falling_grain_scene();
   inside["removal_radius"] = 5.0;  // r = 3: within it
   EXPECT_EQ(after_fall(inside).world->free_grain_count(), 1U);
