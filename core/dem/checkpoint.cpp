@@ -7,11 +7,12 @@
 
 namespace pileflow::dem {
 namespace {
-// "PFW3": the contact list grouped by first grain (pair_begin, block_begin), with a
-// touching flag per pair; per grain its owner (sector images), and the sector in the
-// configuration. Format 2 ("PFW2") had neither; format 1 ("PFW1") kept per-pair forces and
-// per-grain pair ends. Both are refused by name.
-constexpr std::uint32_t kMagic = 0x34574650;  // format 4: WorldConfig has removal_depth
+// "PFW4": the contact list grouped by first grain (pair_begin, block_begin), with a
+// touching flag per pair; per grain its owner (sector images), and the sector and the
+// removal depth in the configuration. Format 3 ("PFW3") had no removal depth, format 2
+// ("PFW2") neither owners nor sector; format 1 ("PFW1") kept per-pair forces and per-grain
+// pair ends. All three are refused by name.
+constexpr std::uint32_t kMagic = 0x34574650;
 constexpr std::uint32_t kMagicFormat3 = 0x33574650;
 constexpr std::uint32_t kMagicFormat2 = 0x32574650;
 constexpr std::uint32_t kMagicFormat1 = 0x31574650;
