@@ -68,7 +68,10 @@ class Slurm : public ::testing::Test {
     return job;
   }
 
-  const std::vector<std::string> kResumable = {"duration_s=1.5", "checkpoint_every_s=0.3"};
+  // Long enough (about 6 s of one core) that a kill sent after the first checkpoint lands
+  // before the job ends, even when the daemon, at nice 19 by default, is slow to record
+  // that checkpoint on a loaded machine; a 1.5 s job sometimes ended first.
+  const std::vector<std::string> kResumable = {"duration_s=5", "checkpoint_every_s=0.3"};
 };
 
 TEST_F(Slurm, ASweepRunsThroughSbatchAndMatchesInProcessRuns) {
@@ -109,7 +112,10 @@ TEST_F(Slurm, AScancelFromOutsideRequeuesAndAPileflowCancelScancels) {
   const std::string first_slurm_id = daemon.client_json({"show", std::to_string(id)})["slurm_job_id"];
   const auto scancel = shell("scancel " + first_slurm_id + " 2>&1");
   ASSERT_EQ(scancel.exit_code, 0) << scancel.out;
-  wait_for_event(daemon, id, "state", "queued", std::chrono::seconds(120));
+  // The requeue, not the submit's own "queued by": the worker, stopped by SIGTERM, hands
+  // in a checkpoint ("...; resumes from its checkpoint"), or, if Slurm killed it first, the
+  // daemon sees the Slurm job gone ("...; resumes from the last checkpoint received").
+  wait_for_event(daemon, id, "state", "; resumes from ", std::chrono::seconds(120));
   const auto done = wait_for_job(daemon, id, std::chrono::seconds(300));
   EXPECT_EQ(done["state"], "succeeded") << done.dump();
   EXPECT_EQ(done["state_hash"], reference);
