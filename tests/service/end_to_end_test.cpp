@@ -133,13 +133,19 @@ TEST(Service, SectorJobRunsThroughTheDaemon) {
   EXPECT_EQ(job["spec"]["sector_deg"], 90.0) << job.dump();
 }
 
-// Each thread of a running daemon: its name (comm) and nice value.
+// The main thread's name in nice_by_thread_name: the request loop runs there. Named by its
+// thread id, not its comm, since other threads may share the process's name (ThreadSanitizer's
+// own background thread does).
+constexpr const char* kMainThread = "<main>";
+
+// Each thread of a running daemon: its name (comm, or kMainThread) and nice value.
 std::map<std::string, std::vector<int>> nice_by_thread_name(pid_t pid) {
   std::map<std::string, std::vector<int>> found;
   for (const auto& task : std::filesystem::directory_iterator("/proc/" + std::to_string(pid) + "/task")) {
     std::ifstream comm(task.path() / "comm");
     std::string name;
     std::getline(comm, name);
+    if (task.path().filename() == std::to_string(pid)) name = kMainThread;
     errno = 0;
     const int nice = ::getpriority(PRIO_PROCESS, static_cast<id_t>(std::stol(task.path().filename().string())));
     EXPECT_EQ(errno, 0) << task.path();
@@ -160,8 +166,8 @@ TEST(Service, RequestLoopRunsBelowTheJobs) {
     const auto threads = nice_by_thread_name(daemon.pid());
     ASSERT_TRUE(threads.count("pileflow-job")) << "no job thread";
     EXPECT_EQ(threads.at("pileflow-job"), (std::vector<int>{own, own}));
-    ASSERT_TRUE(threads.count("pileflowd"));
-    EXPECT_EQ(threads.at("pileflowd"), std::vector<int>{std::min(own + 19, 19)}) << "the request loop (main thread)";
+    ASSERT_TRUE(threads.count(kMainThread));
+    EXPECT_EQ(threads.at(kMainThread), std::vector<int>{std::min(own + 19, 19)}) << "the request loop (main thread)";
     ASSERT_TRUE(threads.count("ZMQbg/IO/0")) << "libzmq's I/O thread";
     EXPECT_EQ(threads.at("ZMQbg/IO/0"), std::vector<int>{std::min(own + 19, 19)});
     // A two-thread job (demo-2d: large enough to be threaded): its second thread is started
@@ -177,14 +183,14 @@ TEST(Service, RequestLoopRunsBelowTheJobs) {
     }
     ASSERT_GE(running["pileflow-job"].size(), 3u) << "the job's second thread never started";
     for (int nice : running.at("pileflow-job")) EXPECT_EQ(nice, own);
-    EXPECT_EQ(running.at("pileflowd"), std::vector<int>{std::min(own + 19, 19)});
+    EXPECT_EQ(running.at(kMainThread), std::vector<int>{std::min(own + 19, 19)});
     EXPECT_EQ(daemon.client({"cancel", id}).exit_code, 0);
   }
   {
     TempDir dir;
     Daemon daemon(dir, {"--workers", "1", "--request-nice", "5"});
     const auto threads = nice_by_thread_name(daemon.pid());
-    EXPECT_EQ(threads.at("pileflowd"), std::vector<int>{std::min(own + 5, 19)});
+    EXPECT_EQ(threads.at(kMainThread), std::vector<int>{std::min(own + 5, 19)});
     EXPECT_EQ(threads.at("pileflow-job"), std::vector<int>{own});
   }
   TempDir dir;
