@@ -68,9 +68,9 @@ class Slurm : public ::testing::Test {
     return job;
   }
 
-  // Long enough (about 6 s of one core) that a kill sent after the first checkpoint lands
-  // before the job ends, even when the daemon, at nice 19 by default, is slow to record
-  // that checkpoint on a loaded machine; a 1.5 s job sometimes ended first.
+  // Long enough that a kill sent after the first checkpoint lands before the job ends, even
+  // when the daemon, at nice 19 by default, is slow to record that checkpoint on a loaded
+  // machine: a 1.5 s job (about 2 s of CPU) sometimes ended first.
   const std::vector<std::string> kResumable = {"duration_s=5", "checkpoint_every_s=0.3"};
 };
 
