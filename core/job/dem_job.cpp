@@ -32,8 +32,8 @@ using dem::World;
 // (core/dem/checkpoint.cpp, versioned on its own), and an FNV-1a 64 checksum of everything
 // before it. FNV-1a detects every single-byte change with certainty (each step XORs a byte
 // into the state and multiplies by an odd constant, a bijection mod 2^64), and the length
-// check every cut. Formats 1 and 2
-// (no build id, no checksum) are refused by name; a refused checkpoint starts the job over.
+// check every cut. Formats 1 and 2 (no build id, no checksum) are refused by name; a
+// refused checkpoint starts the job over.
 constexpr std::uint32_t kCheckpointMagic = 0x334a4650;
 constexpr std::uint32_t kCheckpointMagicFormat2 = 0x324a4650;
 constexpr std::uint32_t kCheckpointMagicFormat1 = 0x314a4650;

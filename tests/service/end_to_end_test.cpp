@@ -145,9 +145,10 @@ std::map<std::string, std::vector<int>> nice_by_thread_name(pid_t pid) {
     std::ifstream comm(task.path() / "comm");
     std::string name;
     std::getline(comm, name);
-    if (task.path().filename() == std::to_string(pid)) name = kMainThread;
+    const auto tid = static_cast<id_t>(std::stol(task.path().filename().string()));
+    if (tid == static_cast<id_t>(pid)) name = kMainThread;
     errno = 0;
-    const int nice = ::getpriority(PRIO_PROCESS, static_cast<id_t>(std::stol(task.path().filename().string())));
+    const int nice = ::getpriority(PRIO_PROCESS, tid);
     EXPECT_EQ(errno, 0) << task.path();
     found[name].push_back(nice);
   }
@@ -255,7 +256,7 @@ TEST(Service, IdenticalSpecAndSweepAndFairShare) {
   int alice_started_in_between = 0;
   for (const auto& job : daemon.client_json({"ls", "--owner", "alice", "--limit", "100"})) {
     if (job["state"] == "queued") continue;
-    const double started = daemon.client_json({"show", std::to_string(job["id"].get<std::int64_t>())})["started_unix"];
+    const double started = job["started_unix"];
     if (started > bob_submitted && started < bob_started) ++alice_started_in_between;
   }
   EXPECT_LE(alice_started_in_between, 1) << "bob waited behind alice's sweep";
