@@ -14,6 +14,14 @@ endif()
 # its scalar remainder give the same bits (results are independent of the thread count).
 set(CMAKE_CXX_FLAGS_RELEASE "-O3 -DNDEBUG -fno-math-errno -ffp-contract=off")
 set(CMAKE_CXX_FLAGS_RELWITHDEBINFO "-O3 -g -fno-math-errno -ffp-contract=off")
+# One instruction set for the whole build (-march), e.g. x86-64-v3 (AVX2: 4 double lanes
+# in the contact law instead of SSE2's 2). Empty, the default, builds for any x86-64.
+# bench/RESULTS.md ("Instruction sets") measured x86-64-v3 6-9 % faster with the same
+# state hashes. Every machine that runs the binaries, Slurm nodes included, must have it.
+set(PILEFLOW_ARCH "" CACHE STRING "-march for the whole build (empty: any x86-64)")
+if(PILEFLOW_ARCH)
+  add_compile_options(-march=${PILEFLOW_ARCH})
+endif()
 # Binaries land in build/ itself (ARCHITECTURE.md: build/pileflowd, build/pileflow).
 set(CMAKE_RUNTIME_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR})
 
