@@ -348,17 +348,20 @@ void World::compute_forces_in(const Law& law, double history_dt, std::optional<d
             const std::uint8_t now = dist2 <= contact_distance * contact_distance ? 1U : 0U;
             touching_pair[touching] = p;
             touched_before[touching] = in_contact[p];
-            batch.rx[touching] = r_ij.x;
-            batch.rz[touching] = r_ij.z;
-            if constexpr (S::dimension == 3) batch.ry[touching] = r_ij.y;
-            batch.dist2[touching] = dist2;
-            batch.reach[touching] = contact_distance;
             in_contact[p] = now;
             touching += now;
           }
           for (std::uint32_t k = 0; k < touching; ++k) {
             const std::uint32_t p = touching_pair[k];
             const std::uint32_t i = first[p], j = second[p];
+            // The same operations as the candidate loop's, so the same bits, for the few
+            // candidates that touch.
+            const Vec3 r_ij = x[i] - x[j];
+            batch.rx[k] = r_ij.x;
+            batch.rz[k] = r_ij.z;
+            if constexpr (S::dimension == 3) batch.ry[k] = r_ij.y;
+            batch.dist2[k] = S::dimension == 2 ? r_ij.x * r_ij.x + r_ij.z * r_ij.z : dot(r_ij, r_ij);
+            batch.reach[k] = 0.5 * (d[i] + d[j]);
             // A contact that has just formed starts from no history (SPEC §3).
             const Vec3 u = touched_before[k] ? spring[p] : Vec3{};
             batch.ux[k] = u.x;
