@@ -3,6 +3,7 @@
 #include <pwd.h>
 #include <unistd.h>
 
+#include <cerrno>
 #include <cstdio>
 #include <cstdlib>
 #include <cstring>
@@ -22,6 +23,18 @@ std::string seconds_text(std::chrono::duration<double> duration) {
   char buffer[32];
   std::snprintf(buffer, sizeof buffer, "%.3g s", duration.count());
   return buffer;
+}
+
+// A blocking send that a signal interrupts is tried again rather than taken for an error.
+void send_uninterrupted(zmq::socket_t& socket, const std::string& bytes) {
+  for (;;) {
+    try {
+      socket.send(zmq::buffer(bytes), zmq::send_flags::none);
+      return;
+    } catch (const zmq::error_t& e) {
+      if (e.num() != EINTR) throw;
+    }
+  }
 }
 
 }  // namespace
@@ -110,14 +123,21 @@ proto::Reply Connection::call(proto::Request request) {
   int refusals = 0;
   for (int attempt = 1; attempt <= options_.attempts; ++attempt) {
     if (!socket_) open();
-    socket_->send(zmq::buffer(bytes), zmq::send_flags::none);
+    send_uninterrupted(*socket_, bytes);
     std::vector<zmq::pollitem_t> items = {{socket_->handle(), 0, ZMQ_POLLIN, 0}};
     if (monitor_) items.push_back({monitor_->handle(), 0, ZMQ_POLLIN, 0});
     const auto deadline = std::chrono::steady_clock::now() + timeout;
     bool refused = false;
     while (std::chrono::steady_clock::now() < deadline && !refused) {
       const auto left = std::chrono::duration_cast<std::chrono::milliseconds>(deadline - std::chrono::steady_clock::now());
-      zmq::poll(items, std::max(left, std::chrono::milliseconds(1)));
+      try {
+        zmq::poll(items, std::max(left, std::chrono::milliseconds(1)));
+      } catch (const zmq::error_t& e) {
+        // A signal (SIGTERM to a pull worker waiting for its next job, say) is not a lost
+        // daemon: wait on for the reply; the caller sees the flag its handler set.
+        if (e.num() == EINTR) continue;
+        throw;
+      }
       if (items[0].revents & ZMQ_POLLIN) {
         zmq::message_t message;
         (void)socket_->recv(message, zmq::recv_flags::none);

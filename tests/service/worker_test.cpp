@@ -10,6 +10,7 @@
 #include <thread>
 
 #include <gtest/gtest.h>
+#include <zmq.hpp>
 
 #include "pileflow.pb.h"
 #include "proto/protocol.h"
@@ -74,9 +75,40 @@ TEST(Workers, TwoPullWorkersShareASweepWithTheDaemonAndEachJobRunsOnce) {
   // Told to stop, idle pull workers exit 0.
   first.signal(SIGTERM);
   second.signal(SIGTERM);
-  EXPECT_EQ(first.finish(std::chrono::seconds(30)).exit_code, 0);
-  EXPECT_EQ(second.finish(std::chrono::seconds(30)).exit_code, 0);
+  const auto first_done = first.finish(std::chrono::seconds(30));
+  const auto second_done = second.finish(std::chrono::seconds(30));
+  EXPECT_EQ(first_done.exit_code, 0) << first_done.err;
+  EXPECT_EQ(second_done.exit_code, 0) << second_done.err;
   EXPECT_EQ(integrity_check(daemon.database()), "ok");
+}
+
+// SIGTERM that lands while a pull worker waits for the daemon's answer to a take (the
+// idle worker asks twice a second, so a stop often comes then) interrupts the wait, and
+// the worker still stops cleanly once the answer comes. The daemon here is a REP socket
+// of the test's, so that the signal is sure to come while the request is unanswered.
+TEST(Workers, SigtermWhileAPullWorkerWaitsForAnAnswerStopsItCleanly) {
+  zmq::context_t context;
+  zmq::socket_t daemon(context, zmq::socket_type::rep);
+  daemon.set(zmq::sockopt::linger, 0);
+  const std::string endpoint = "tcp://127.0.0.1:" + std::to_string(free_loopback_port());
+  daemon.bind(endpoint);
+  Background worker(build_path("pileflow"), {"worker", "--pull", "--timeout", "20"},
+                    {{"PILEFLOW_ENDPOINT", endpoint}, {"PILEFLOW_USER", "tester"}});
+  daemon.set(zmq::sockopt::rcvtimeo, 30000);
+  zmq::message_t message;
+  ASSERT_TRUE(daemon.recv(message, zmq::recv_flags::none)) << "the worker sent no take in 30 s";
+  proto::Request request;
+  ASSERT_TRUE(request.ParseFromArray(message.data(), static_cast<int>(message.size())));
+  ASSERT_TRUE(request.has_worker_take()) << request.DebugString();
+  worker.signal(SIGTERM);  // the worker is now waiting for this reply
+  std::this_thread::sleep_for(std::chrono::milliseconds(300));
+  proto::Reply nothing_queued;  // OK without a task
+  nothing_queued.set_code(proto::OK);
+  nothing_queued.set_protocol_version(protocol::kVersion);
+  daemon.send(zmq::buffer(nothing_queued.SerializeAsString()), zmq::send_flags::none);
+  const auto done = worker.finish(std::chrono::seconds(30));
+  EXPECT_EQ(done.exit_code, 0) << done.err;
+  EXPECT_NE(done.err.find("pileflow worker: stopped"), std::string::npos) << done.err;
 }
 
 TEST(Workers, AWorkerGivenUpIsRefusedAndItsJobResumesElsewhere) {
