@@ -220,8 +220,9 @@ void World::rebuild_neighbours() {
   for (int c = 0; c < chunks; ++c) {
     const std::size_t begin = n * static_cast<std::size_t>(c) / static_cast<std::size_t>(chunks);
     const std::size_t end = n * static_cast<std::size_t>(c + 1) / static_cast<std::size_t>(chunks);
-    auto& out_first = chunk_first[c];
-    auto& out_second = chunk_second[c];
+    // Filled here and moved in at the end: the vectors of chunk_first sit side by side,
+    // and a push_back to them from two threads would write one cache line for every pair.
+    std::vector<std::uint32_t> out_first, out_second;
     for (std::size_t i = begin; i < end; ++i) {
       const std::int64_t cx = cell_coord(x[i].x, lo.x, nx);
       const std::int64_t cy = planar ? 0 : cell_coord(x[i].y, lo.y, ny);
@@ -247,6 +248,8 @@ void World::rebuild_neighbours() {
         }
       }
     }
+    chunk_first[c] = std::move(out_first);
+    chunk_second[c] = std::move(out_second);
   }
   // Chunks are joined in grain order, so the pair order does not depend on the threads.
   // Each chunk is released as soon as it is appended.
