@@ -42,8 +42,8 @@ bool reset_peak() {
   return static_cast<bool>(out);
 }
 
-template <class T>
-std::size_t bytes(const std::vector<T>& v) {
+template <class T, class Allocator>
+std::size_t bytes(const std::vector<T, Allocator>& v) {
   return v.capacity() * sizeof(T);
 }
 

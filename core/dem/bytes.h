@@ -4,6 +4,7 @@
 // trusts a size: every vector's length is checked against the bytes left before allocating.
 #include <cstdint>
 #include <cstring>
+#include <memory>
 #include <stdexcept>
 #include <string>
 #include <string_view>
@@ -19,8 +20,8 @@ class ByteWriter {
     static_assert(std::is_trivially_copyable_v<T>);
     out_.append(reinterpret_cast<const char*>(&value), sizeof(T));
   }
-  template <class T>
-  void put_vector(const std::vector<T>& values) {
+  template <class T, class Allocator>
+  void put_vector(const std::vector<T, Allocator>& values) {
     put<std::uint64_t>(values.size());
     if (!values.empty()) {
       out_.append(reinterpret_cast<const char*>(values.data()), values.size() * sizeof(T));
@@ -48,11 +49,11 @@ class ByteReader {
     at_ += sizeof(T);
     return value;
   }
-  template <class T>
-  std::vector<T> get_vector() {
+  template <class T, class Allocator = std::allocator<T>>
+  std::vector<T, Allocator> get_vector() {
     const auto size = get<std::uint64_t>();
     if (size > (in_.size() - at_) / (sizeof(T) ? sizeof(T) : 1)) fail();
-    std::vector<T> values(size);
+    std::vector<T, Allocator> values(size);
     if (size) std::memcpy(values.data(), in_.data() + at_, size * sizeof(T));
     at_ += size * sizeof(T);
     return values;

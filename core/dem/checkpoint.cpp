@@ -64,15 +64,18 @@ World WorldCodec::read(ByteReader& in, int threads) {
   w.removed_ = in.get<RemovalTally>();
   w.pending_removal_ = in.get_vector<std::uint64_t>();
   Grains& g = w.grains_;
-  Grains::each_array(g, [&](auto& v) { v = in.get_vector<typename std::decay_t<decltype(v)>::value_type>(); });
+  Grains::each_array(g, [&](auto& v) {
+    using V = std::decay_t<decltype(v)>;
+    v = in.get_vector<typename V::value_type, typename V::allocator_type>();
+  });
   ContactList& c = w.contacts_;
-  c.first = in.get_vector<std::uint32_t>();
-  c.second = in.get_vector<std::uint32_t>();
-  c.spring = in.get_vector<Vec3>();
-  c.touching = in.get_vector<std::uint8_t>();
-  c.pair_begin = in.get_vector<std::uint32_t>();
+  c.first = in.get_vector<std::uint32_t, HugePageAllocator<std::uint32_t>>();
+  c.second = in.get_vector<std::uint32_t, HugePageAllocator<std::uint32_t>>();
+  c.spring = in.get_vector<Vec3, HugePageAllocator<Vec3>>();
+  c.touching = in.get_vector<std::uint8_t, HugePageAllocator<std::uint8_t>>();
+  c.pair_begin = in.get_vector<std::uint32_t, HugePageAllocator<std::uint32_t>>();
   c.block_begin = in.get_vector<std::uint32_t>();
-  w.reference_position_ = in.get_vector<Vec3>();
+  w.reference_position_ = in.get_vector<Vec3, HugePageAllocator<Vec3>>();
   const std::size_t n = g.id.size();
   bool grains_consistent = true;
   Grains::each_array(g, [&](const auto& v) { grains_consistent = grains_consistent && v.size() == n; });

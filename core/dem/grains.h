@@ -3,6 +3,8 @@
 #include <cstdint>
 #include <vector>
 
+#include "core/dem/huge_pages.h"
+
 #include "core/dem/vec3.h"
 
 namespace pileflow::dem {
@@ -19,14 +21,14 @@ constexpr bool may_pair(GrainKind a, GrainKind b) {
 
 struct Grains {
   // Hot state, read and written by the step.
-  std::vector<Vec3> position, velocity, spin, force, torque;
-  std::vector<double> diameter, inverse_mass, inverse_inertia;
+  Array<Vec3> position, velocity, spin, force, torque;
+  Array<double> diameter, inverse_mass, inverse_inertia;
   // Bookkeeping.
-  std::vector<std::uint64_t> id;
-  std::vector<GrainKind> kind;
-  std::vector<double> floor_base_z;  // resting centre height of floor grains (0 for free ones)
+  Array<std::uint64_t> id;
+  Array<GrainKind> kind;
+  Array<double> floor_base_z;  // resting centre height of floor grains (0 for free ones)
   // An image's owner (the real grain it is the image of, by index); a real grain's own index.
-  std::vector<std::uint32_t> owner;
+  Array<std::uint32_t> owner;
 
   std::size_t size() const { return id.size(); }
 
@@ -72,9 +74,9 @@ struct Grains {
   }
 
  private:
-  template <class T>
-  static void permute(std::vector<T>& v, const std::vector<std::uint32_t>& order, int threads) {
-    std::vector<T> out(order.size());
+  template <class V>
+  static void permute(V& v, const std::vector<std::uint32_t>& order, int threads) {
+    V out(order.size());
     const std::size_t n = order.size();
 #pragma omp parallel for schedule(static) num_threads(threads) if (threads > 1)
     for (std::size_t k = 0; k < n; ++k) out[k] = v[order[k]];

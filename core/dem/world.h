@@ -67,11 +67,11 @@ struct RemovalTally {
 // only then is spring[p] its tangential history (a separated pair has none, SPEC §3, and
 // its stale spring is never read: history() gives zero).
 struct ContactList {
-  std::vector<std::uint32_t> first, second;
-  std::vector<Vec3> spring;
-  std::vector<std::uint8_t> touching;
+  Array<std::uint32_t> first, second;
+  Array<Vec3> spring;
+  Array<std::uint8_t> touching;
   Vec3 history(std::size_t p) const { return touching[p] ? spring[p] : Vec3{}; }
-  std::vector<std::uint32_t> pair_begin;  // size grains + 1
+  Array<std::uint32_t> pair_begin;  // size grains + 1
   // Grains [block_begin[b], block_begin[b + 1]) form block b: one slab of cells along x.
   // A pair's second grain lies in its first grain's block or in the next one.
   std::vector<std::uint32_t> block_begin;
@@ -175,7 +175,7 @@ class World {
   std::size_t parallel_minimum_ = kDefaultParallelMinimum;
   Grains grains_;
   ContactList contacts_;
-  std::vector<Vec3> reference_position_;  // positions at the last rebuild
+  Array<Vec3> reference_position_;  // positions at the last rebuild
   std::vector<std::uint64_t> pending_removal_;
   RemovalTally removed_;
   std::uint64_t next_id_ = 0;

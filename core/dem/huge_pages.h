@@ -1,0 +1,52 @@
+#pragma once
+// The large per-grain and per-pair arrays on transparent huge pages. At the paper-3d
+// scale these arrays (hundreds of MB) are streamed every step, and with 4 KiB pages the
+// partner lookups of the force pass miss the TLB as well as the cache; 2 MiB pages cover
+// 512 times more memory per TLB entry. Blocks of at least 2 MiB are aligned to 2 MiB and
+// the kernel is asked for huge pages there (madvise MADV_HUGEPAGE, which takes effect
+// where transparent huge pages are "always" or "madvise"; elsewhere the advice is ignored
+// and the memory is the same, on 4 KiB pages). Smaller blocks come from std::allocator.
+// The values stored are the same either way: only the page size changes.
+#include <sys/mman.h>
+
+#include <cstddef>
+#include <cstdlib>
+#include <limits>
+#include <memory>
+#include <new>
+#include <vector>
+
+namespace pileflow::dem {
+
+inline constexpr std::size_t kHugePageBytes = std::size_t{2} << 20;
+
+template <class T>
+struct HugePageAllocator {
+  using value_type = T;
+  HugePageAllocator() noexcept = default;
+  template <class U>
+  HugePageAllocator(const HugePageAllocator<U>& /*other*/) noexcept {}
+
+  T* allocate(std::size_t n) {
+    if (n > std::numeric_limits<std::size_t>::max() / sizeof(T) - kHugePageBytes) throw std::bad_array_new_length();
+    const std::size_t bytes = n * sizeof(T);
+    if (bytes < kHugePageBytes) return std::allocator<T>{}.allocate(n);
+    const std::size_t rounded = (bytes + kHugePageBytes - 1) / kHugePageBytes * kHugePageBytes;
+    void* p = std::aligned_alloc(kHugePageBytes, rounded);
+    if (p == nullptr) throw std::bad_alloc();
+    // Advice only: if the kernel refuses, the block keeps 4 KiB pages.
+    (void)madvise(p, rounded, MADV_HUGEPAGE);
+    return static_cast<T*>(p);
+  }
+  void deallocate(T* p, std::size_t n) noexcept {
+    if (n * sizeof(T) < kHugePageBytes) std::allocator<T>{}.deallocate(p, n);
+    else std::free(p);
+  }
+  friend bool operator==(const HugePageAllocator& /*a*/, const HugePageAllocator& /*b*/) noexcept { return true; }
+};
+
+// A per-grain or per-pair array of the world.
+template <class T>
+using Array = std::vector<T, HugePageAllocator<T>>;
+
+}  // namespace pileflow::dem
