@@ -4,7 +4,6 @@
 #include <vector>
 
 #include "core/dem/huge_pages.h"
-
 #include "core/dem/vec3.h"
 
 namespace pileflow::dem {
