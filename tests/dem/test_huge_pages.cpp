@@ -14,7 +14,7 @@ namespace pileflow::dem {
 namespace {
 
 // The kernel's transparent huge page mode: "always", "madvise" or "never" (the bracketed word).
-std::string thp_mode() {
+[[maybe_unused]] std::string thp_mode() {
   std::ifstream in("/sys/kernel/mm/transparent_hugepage/enabled");
   std::string line;
   std::getline(in, line);
@@ -23,7 +23,7 @@ std::string thp_mode() {
 }
 
 // AnonHugePages (kB) of the mapping of this process that contains address p.
-long huge_kb_at(const void* p) {
+[[maybe_unused]] long huge_kb_at(const void* p) {
   const auto at = reinterpret_cast<std::uintptr_t>(p);
   std::ifstream smaps("/proc/self/smaps");
   std::string line;
