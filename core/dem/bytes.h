@@ -58,6 +58,11 @@ class ByteReader {
     at_ += size * sizeof(T);
     return values;
   }
+  // Reads a vector written by put_vector into `out`, whatever its element and allocator.
+  template <class V>
+  void get_vector_into(V& out) {
+    out = get_vector<typename V::value_type, typename V::allocator_type>();
+  }
   std::string get_string() {
     const auto size = get<std::uint64_t>();
     need(size);

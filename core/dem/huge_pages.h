@@ -27,10 +27,14 @@ struct HugePageAllocator {
   template <class U>
   HugePageAllocator(const HugePageAllocator<U>& /*other*/) noexcept {}
 
+  // Whether a block of n elements is large enough for huge pages (allocate and deallocate agree).
+  static bool huge(std::size_t n) noexcept { return n * sizeof(T) >= kHugePageBytes; }
+
   T* allocate(std::size_t n) {
-    if (n > std::numeric_limits<std::size_t>::max() / sizeof(T) - kHugePageBytes) throw std::bad_array_new_length();
+    // The rounding up below must not overflow.
+    if (n > (std::numeric_limits<std::size_t>::max() - kHugePageBytes) / sizeof(T)) throw std::bad_array_new_length();
+    if (!huge(n)) return std::allocator<T>{}.allocate(n);
     const std::size_t bytes = n * sizeof(T);
-    if (bytes < kHugePageBytes) return std::allocator<T>{}.allocate(n);
     const std::size_t rounded = (bytes + kHugePageBytes - 1) / kHugePageBytes * kHugePageBytes;
     void* p = std::aligned_alloc(kHugePageBytes, rounded);
     if (p == nullptr) throw std::bad_alloc();
@@ -39,8 +43,8 @@ struct HugePageAllocator {
     return static_cast<T*>(p);
   }
   void deallocate(T* p, std::size_t n) noexcept {
-    if (n * sizeof(T) < kHugePageBytes) std::allocator<T>{}.deallocate(p, n);
-    else std::free(p);
+    if (huge(n)) std::free(p);
+    else std::allocator<T>{}.deallocate(p, n);
   }
   friend bool operator==(const HugePageAllocator& /*a*/, const HugePageAllocator& /*b*/) noexcept { return true; }
 };
