@@ -112,6 +112,7 @@ void World::kick_drift_and_measure(double half_dt, double t) {
   const double* floor_base_z = grains_.floor_base_z.data();
   const GrainKind* kind = grains_.kind.data();
   const bool post = config_.post_radius > 0.0;
+  const bool planar = config_.dimension == 2;
   const double dt = config_.dt;
   const double z_b = config_.floor.height(t);
   const double v_b = config_.floor.velocity(t);
@@ -133,16 +134,32 @@ void World::kick_drift_and_measure(double half_dt, double t) {
         v[i] = {0.0, 0.0, v_b};
         continue;
       }
-      v[i] += (half_dt * inv_m[i]) * f[i];
-      w[i] += (half_dt * inv_i[i]) * torque[i];
-      x[i] += dt * v[i];
+      double d2, v2;
+      if (planar) {
+        // In the plane the y components of x, v, f and the x, z ones of the spin and the
+        // torque stay zero: the same values as the general branch, without their arithmetic.
+        const double kick_v = half_dt * inv_m[i];
+        v[i].x += kick_v * f[i].x;
+        v[i].z += kick_v * f[i].z;
+        w[i].y += (half_dt * inv_i[i]) * torque[i].y;
+        x[i].x += dt * v[i].x;
+        x[i].z += dt * v[i].z;
+        const double mx = x[i].x - ref[i].x, mz = x[i].z - ref[i].z;
+        d2 = mx * mx + mz * mz;
+        v2 = v[i].x * v[i].x + v[i].z * v[i].z;
+      } else {
+        v[i] += (half_dt * inv_m[i]) * f[i];
+        w[i] += (half_dt * inv_i[i]) * torque[i];
+        x[i] += dt * v[i];
+        const Vec3 moved = x[i] - ref[i];
+        d2 = dot(moved, moved);
+        v2 = dot(v[i], v[i]);
+      }
       // The forces of the new positions start from the weight; the contacts add to it.
       f[i] = weight(inv_m[i]);
       torque[i] = {};
       if (post && near_post(i)) f[i] += post_force(i);
-      const Vec3 moved = x[i] - ref[i];
-      const double d2 = dot(moved, moved);
-      finite = finite && std::isfinite(d2) && std::isfinite(dot(v[i], v[i]));
+      finite = finite && std::isfinite(d2) && std::isfinite(v2);
       max_d2 = std::max(max_d2, d2);
     }
   }
@@ -418,10 +435,20 @@ void World::compute_forces_in(const Law& law, double history_dt, std::optional<d
     // closing half kick of the step, over this thread's grains.
     const auto my_grains = thread_grains(omp_get_thread_num(), omp_get_num_threads());
     for (std::size_t i = my_grains.first; i < my_grains.second; ++i) {
-      t[i] = (-0.5 * d[i]) * t[i];
-      if (!kick || inv_m[i] == 0.0) continue;
-      v[i] += (half_dt * inv_m[i]) * f[i];
-      w[i] += (half_dt * inv_i[i]) * t[i];
+      if constexpr (S::dimension == 2) {
+        // Only t.y, f.x, f.z, v.x, v.z and w.y are not zero in the plane.
+        t[i].y = (-0.5 * d[i]) * t[i].y;
+        if (!kick || inv_m[i] == 0.0) continue;
+        const double kick_v = half_dt * inv_m[i];
+        v[i].x += kick_v * f[i].x;
+        v[i].z += kick_v * f[i].z;
+        w[i].y += (half_dt * inv_i[i]) * t[i].y;
+      } else {
+        t[i] = (-0.5 * d[i]) * t[i];
+        if (!kick || inv_m[i] == 0.0) continue;
+        v[i] += (half_dt * inv_m[i]) * f[i];
+        w[i] += (half_dt * inv_i[i]) * t[i];
+      }
     }
   }
   if (!(worst_overlap <= config_.max_overlap_fraction)) report_overlap();
