@@ -100,6 +100,26 @@ void World::place_floor(double t) {
   }
 }
 
+namespace {
+
+// The half kick v += (dt/2) F/m, w += (dt/2) T/I, given kick_v = (dt/2)/m and kick_w =
+// (dt/2)/I. In the plane only x and z of v and F and y of w and T are not zero, and only
+// they are updated (the same values as the general form, without the arithmetic on zeros).
+template <int Dimension>
+[[gnu::always_inline]] inline void half_kick(Vec3& v, Vec3& w, const Vec3& f, const Vec3& t, double kick_v,
+                                             double kick_w) {
+  if constexpr (Dimension == 2) {
+    v.x += kick_v * f.x;
+    v.z += kick_v * f.z;
+    w.y += kick_w * t.y;
+  } else {
+    v += kick_v * f;
+    w += kick_w * t;
+  }
+}
+
+}  // namespace
+
 void World::kick_drift_and_measure(double half_dt, double t) {
   Vec3* x = grains_.position.data();
   Vec3* v = grains_.velocity.data();
@@ -136,20 +156,15 @@ void World::kick_drift_and_measure(double half_dt, double t) {
       }
       double d2, v2;
       if (planar) {
-        // In the plane the y components of x, v, f and the x, z ones of the spin and the
-        // torque stay zero: the same values as the general branch, without their arithmetic.
-        const double kick_v = half_dt * inv_m[i];
-        v[i].x += kick_v * f[i].x;
-        v[i].z += kick_v * f[i].z;
-        w[i].y += (half_dt * inv_i[i]) * torque[i].y;
+        // In the plane the y components of x and v stay zero (as in half_kick).
+        half_kick<2>(v[i], w[i], f[i], torque[i], half_dt * inv_m[i], half_dt * inv_i[i]);
         x[i].x += dt * v[i].x;
         x[i].z += dt * v[i].z;
         const double mx = x[i].x - ref[i].x, mz = x[i].z - ref[i].z;
         d2 = mx * mx + mz * mz;
         v2 = v[i].x * v[i].x + v[i].z * v[i].z;
       } else {
-        v[i] += (half_dt * inv_m[i]) * f[i];
-        w[i] += (half_dt * inv_i[i]) * torque[i];
+        half_kick<3>(v[i], w[i], f[i], torque[i], half_dt * inv_m[i], half_dt * inv_i[i]);
         x[i] += dt * v[i];
         const Vec3 moved = x[i] - ref[i];
         d2 = dot(moved, moved);
@@ -203,8 +218,7 @@ void World::fold_images(std::optional<double> then_kick) {
 #pragma omp parallel for schedule(static) num_threads(threads_) if (parallel(n))
   for (std::size_t i = 0; i < n; ++i) {
     if (inv_m[i] == 0.0) continue;
-    v[i] += (half_dt * inv_m[i]) * f[i];
-    w[i] += (half_dt * inv_i[i]) * t[i];
+    half_kick<3>(v[i], w[i], f[i], t[i], half_dt * inv_m[i], half_dt * inv_i[i]);  // sectors are 3D
   }
 }
 
@@ -435,20 +449,14 @@ void World::compute_forces_in(const Law& law, double history_dt, std::optional<d
     // closing half kick of the step, over this thread's grains.
     const auto my_grains = thread_grains(omp_get_thread_num(), omp_get_num_threads());
     for (std::size_t i = my_grains.first; i < my_grains.second; ++i) {
+      // In the plane only the torque's y component is not zero.
       if constexpr (S::dimension == 2) {
-        // Only t.y, f.x, f.z, v.x, v.z and w.y are not zero in the plane.
         t[i].y = (-0.5 * d[i]) * t[i].y;
-        if (!kick || inv_m[i] == 0.0) continue;
-        const double kick_v = half_dt * inv_m[i];
-        v[i].x += kick_v * f[i].x;
-        v[i].z += kick_v * f[i].z;
-        w[i].y += (half_dt * inv_i[i]) * t[i].y;
       } else {
         t[i] = (-0.5 * d[i]) * t[i];
-        if (!kick || inv_m[i] == 0.0) continue;
-        v[i] += (half_dt * inv_m[i]) * f[i];
-        w[i] += (half_dt * inv_i[i]) * t[i];
       }
+      if (!kick || inv_m[i] == 0.0) continue;
+      half_kick<S::dimension>(v[i], w[i], f[i], t[i], half_dt * inv_m[i], half_dt * inv_i[i]);
     }
   }
   if (!(worst_overlap <= config_.max_overlap_fraction)) report_overlap();
