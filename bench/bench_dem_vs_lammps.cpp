@@ -136,7 +136,7 @@ Snapshot make_snapshot(const SceneDef& scene, std::uint64_t warmup_steps) {
   std::printf("# %s: filled %zu grains at phi %.3f (max overlap %.2e after %d iterations)\n",
               scene.name.c_str(), report.grains, report.packing_fraction, report.max_overlap,
               report.iterations);
-  for (std::uint64_t s = 0; s < warmup_steps; ++s) world.step();
+  world.advance_steps(warmup_steps);
   const auto& g = world.grains();
   Snapshot snap;
   snap.dimension = scene.dimension;
@@ -200,7 +200,7 @@ Measurement run_ours(const Snapshot& snap, std::uint64_t steps, int threads) {
   const std::uint64_t rebuilds_before = world.neighbour_rebuilds();
   const double cpu_start = process_cpu_seconds();
   const auto start = Clock::now();
-  for (std::uint64_t s = 0; s < steps; ++s) world.step();
+  world.advance_steps(steps);
   m.seconds = std::chrono::duration<double>(Clock::now() - start).count();
   m.cpu_seconds = process_cpu_seconds() - cpu_start;
   m.rebuilds = world.neighbour_rebuilds() - rebuilds_before;

@@ -87,7 +87,7 @@ int main(int argc, char** argv) {
   const bool reset = reset_peak();
 
   const auto t1 = Clock::now();
-  for (int s = 0; s < steps; ++s) world.step();
+  world.advance_steps(static_cast<std::uint64_t>(steps));
   // A rebuild with contact histories in place (the first one, at prepare, has none): the
   // old list, the histories in id form and the new list are alive at once.
   world.request_rebuild();

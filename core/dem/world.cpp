@@ -74,6 +74,7 @@ void World::set_time(double t) {
 }
 
 void World::prepare() {
+  finish_step();
   place_floor(time());
   rebuild_neighbours();
   // The first evaluation gives the forces at the current time; springs do not advance.
@@ -85,7 +86,7 @@ void World::prepare() {
     // As every step starts its forces (kick_drift_and_measure).
     if (post && inv_m[i] != 0.0 && near_post(i)) grains_.force[i] += post_force(i);
   }
-  compute_forces(0.0, std::nullopt);
+  compute_forces(0.0, Closing::torques);
   prepared_ = true;
 }
 
@@ -118,6 +119,17 @@ template <int Dimension>
   }
 }
 
+// The torque of a grain of diameter d from its summed n x F_t, T = -(d/2) n x F_t (SPEC
+// §3); in the plane only the y component is not zero.
+template <int Dimension>
+[[gnu::always_inline]] inline void torque_from_sum(Vec3& t, double d) {
+  if constexpr (Dimension == 2) {
+    t.y = (-0.5 * d) * t.y;
+  } else {
+    t = (-0.5 * d) * t;
+  }
+}
+
 }  // namespace
 
 void World::kick_drift_and_measure(double half_dt, double t) {
@@ -130,9 +142,13 @@ void World::kick_drift_and_measure(double half_dt, double t) {
   const double* inv_m = grains_.inverse_mass.data();
   const double* inv_i = grains_.inverse_inertia.data();
   const double* floor_base_z = grains_.floor_base_z.data();
+  const double* diameter = grains_.diameter.data();
   const GrainKind* kind = grains_.kind.data();
   const bool post = config_.post_radius > 0.0;
   const bool planar = config_.dimension == 2;
+  // The previous step's closing half kick, by the same half step, in this pass.
+  const bool closing = closing_pending_;
+  closing_pending_ = false;
   const double dt = config_.dt;
   const double z_b = config_.floor.height(t);
   const double v_b = config_.floor.velocity(t);
@@ -155,16 +171,25 @@ void World::kick_drift_and_measure(double half_dt, double t) {
         continue;
       }
       double d2, v2;
+      const double kick_v = half_dt * inv_m[i], kick_w = half_dt * inv_i[i];
       if (planar) {
+        if (closing) {
+          torque_from_sum<2>(torque[i], diameter[i]);
+          half_kick<2>(v[i], w[i], f[i], torque[i], kick_v, kick_w);
+        }
         // In the plane the y components of x and v stay zero (as in half_kick).
-        half_kick<2>(v[i], w[i], f[i], torque[i], half_dt * inv_m[i], half_dt * inv_i[i]);
+        half_kick<2>(v[i], w[i], f[i], torque[i], kick_v, kick_w);
         x[i].x += dt * v[i].x;
         x[i].z += dt * v[i].z;
         const double mx = x[i].x - ref[i].x, mz = x[i].z - ref[i].z;
         d2 = mx * mx + mz * mz;
         v2 = v[i].x * v[i].x + v[i].z * v[i].z;
       } else {
-        half_kick<3>(v[i], w[i], f[i], torque[i], half_dt * inv_m[i], half_dt * inv_i[i]);
+        if (closing) {
+          torque_from_sum<3>(torque[i], diameter[i]);
+          half_kick<3>(v[i], w[i], f[i], torque[i], kick_v, kick_w);
+        }
+        half_kick<3>(v[i], w[i], f[i], torque[i], kick_v, kick_w);
         x[i] += dt * v[i];
         const Vec3 moved = x[i] - ref[i];
         d2 = dot(moved, moved);
@@ -252,21 +277,65 @@ void World::list_images() {
   }
 }
 
-void World::step() {
+void World::step_leaving_closing_kick() {
   if (!prepared_) prepare();
   const double dt = config_.dt;
   // Velocity Verlet (SPEC §4): half kick, drift (the floor moved to the new time), forces
-  // at the new positions, half kick.
+  // at the new positions, half kick. The last half kick is left to the next step's first
+  // pass (or finish_step), which gives it before its own: the same operations on each
+  // grain in the same order, in one pass over the grains instead of two.
   kick_drift_and_measure(0.5 * dt, time_origin_ + static_cast<double>(steps_ + 1) * dt);
   ++steps_;
   // Two free grains approach by at most twice the largest free displacement since the
   // list was built; pairs with a floor grain carry the floor's excursion in their skin.
   if (rebuild_requested_ || 2.0 * max_free_displacement_ >= config_.skin) rebuild_neighbours();
-  compute_forces(dt, 0.5 * dt);
+  if (images_.empty()) {
+    compute_forces(dt, Closing::pending);
+    closing_pending_ = true;
+  } else {
+    // A sector's images fold their torques onto their owners first (fold_images).
+    compute_forces(dt, Closing::torques_and_kick);
+  }
+}
+
+void World::finish_step() {
+  if (!closing_pending_) return;
+  closing_pending_ = false;
+  Vec3* v = grains_.velocity.data();
+  Vec3* w = grains_.spin.data();
+  const Vec3* f = grains_.force.data();
+  Vec3* t = grains_.torque.data();
+  const double* d = grains_.diameter.data();
+  const double* inv_m = grains_.inverse_mass.data();
+  const double* inv_i = grains_.inverse_inertia.data();
+  const double half_dt = 0.5 * config_.dt;
+  const bool planar = config_.dimension == 2;
+  const std::size_t n = grains_.size();
+#pragma omp parallel for schedule(static) num_threads(threads_) if (parallel(n))
+  for (std::size_t i = 0; i < n; ++i) {
+    if (planar) {
+      torque_from_sum<2>(t[i], d[i]);
+      if (inv_m[i] != 0.0) half_kick<2>(v[i], w[i], f[i], t[i], half_dt * inv_m[i], half_dt * inv_i[i]);
+    } else {
+      torque_from_sum<3>(t[i], d[i]);
+      if (inv_m[i] != 0.0) half_kick<3>(v[i], w[i], f[i], t[i], half_dt * inv_m[i], half_dt * inv_i[i]);
+    }
+  }
+}
+
+void World::step() {
+  step_leaving_closing_kick();
+  finish_step();
 }
 
 void World::advance_to(double t_end) {
-  while (time() < t_end) step();
+  while (time() < t_end) step_leaving_closing_kick();
+  finish_step();
+}
+
+void World::advance_steps(std::uint64_t n) {
+  for (std::uint64_t s = 0; s < n; ++s) step_leaving_closing_kick();
+  finish_step();
 }
 
 std::pair<std::size_t, std::size_t> World::thread_blocks(int thread, int team) const {
@@ -300,30 +369,30 @@ std::pair<std::size_t, std::size_t> World::thread_grains(int thread, int team) c
   return {block_begin[blocks.first], block_begin[blocks.second]};
 }
 
-void World::compute_forces(double history_dt, std::optional<double> then_kick) {
+void World::compute_forces(double history_dt, Closing closing) {
   // One force loop per space and law, each compiled with the law's arithmetic inline.
-  const auto force_loop = [&](std::optional<double> kick) {
+  const auto force_loop = [&](Closing then) {
     std::visit(
         [&](const auto& law) {
           if (config_.dimension == 2) {
-            compute_forces_in<Planar>(law, history_dt, kick);
+            compute_forces_in<Planar>(law, history_dt, then);
           } else {
-            compute_forces_in<Spatial>(law, history_dt, kick);
+            compute_forces_in<Spatial>(law, history_dt, then);
           }
         },
         config_.law);
   };
   if (images_.empty()) {
-    force_loop(then_kick);
+    force_loop(closing);
     return;
   }
-  // In a sector the images' forces reach their owners before the kick.
-  force_loop(std::nullopt);
-  fold_images(then_kick);
+  // In a sector the images' torques reach their owners before the kick.
+  force_loop(Closing::torques);
+  fold_images(closing == Closing::torques_and_kick ? std::optional<double>(0.5 * config_.dt) : std::nullopt);
 }
 
 template <class S, class Law>
-void World::compute_forces_in(const Law& law, double history_dt, std::optional<double> then_kick) {
+void World::compute_forces_in(const Law& law, double history_dt, Closing closing) {
   const std::size_t pairs = contacts_.size();
   const Vec3* x = grains_.position.data();
   Vec3* v = grains_.velocity.data();
@@ -339,8 +408,8 @@ void World::compute_forces_in(const Law& law, double history_dt, std::optional<d
   Vec3* spring = contacts_.spring.data();
   std::uint8_t* in_contact = contacts_.touching.data();
   const double dt = history_dt;
-  const bool kick = then_kick.has_value();
-  const double half_dt = then_kick.value_or(0.0);
+  const bool kick = closing == Closing::torques_and_kick;
+  const double half_dt = 0.5 * config_.dt;
   const double* inv_i = grains_.inverse_inertia.data();
   double worst_overlap = 0.0;
 
@@ -444,19 +513,16 @@ void World::compute_forces_in(const Law& law, double history_dt, std::optional<d
     }
 #pragma omp critical(pileflow_worst_overlap)
     worst_overlap = std::max(worst_overlap, my_worst_overlap);
+    if (closing != Closing::pending) {
 #pragma omp barrier
-    // Stage: torques, T_k = -(d_k/2) n x F_t for both grains of a pair (SPEC §3), and the
-    // closing half kick of the step, over this thread's grains.
-    const auto my_grains = thread_grains(omp_get_thread_num(), omp_get_num_threads());
-    for (std::size_t i = my_grains.first; i < my_grains.second; ++i) {
-      // In the plane only the torque's y component is not zero.
-      if constexpr (S::dimension == 2) {
-        t[i].y = (-0.5 * d[i]) * t[i].y;
-      } else {
-        t[i] = (-0.5 * d[i]) * t[i];
+      // Stage: torques, T_k = -(d_k/2) n x F_t for both grains of a pair (SPEC §3), and
+      // the closing half kick of the step, over this thread's grains.
+      const auto my_grains = thread_grains(omp_get_thread_num(), omp_get_num_threads());
+      for (std::size_t i = my_grains.first; i < my_grains.second; ++i) {
+        torque_from_sum<S::dimension>(t[i], d[i]);
+        if (!kick || inv_m[i] == 0.0) continue;
+        half_kick<S::dimension>(v[i], w[i], f[i], t[i], half_dt * inv_m[i], half_dt * inv_i[i]);
       }
-      if (!kick || inv_m[i] == 0.0) continue;
-      half_kick<S::dimension>(v[i], w[i], f[i], t[i], half_dt * inv_m[i], half_dt * inv_i[i]);
     }
   }
   if (!(worst_overlap <= config_.max_overlap_fraction)) report_overlap();

@@ -87,9 +87,14 @@ class World {
   std::uint64_t add_grain(const Vec3& position, const Vec3& velocity, const Vec3& spin,
                           double diameter, GrainKind kind);
 
+  // One whole step (SPEC §4).
   void step();
   // Steps until time() >= t_end (whole steps).
   void advance_to(double t_end);
+  // n whole steps. advance_to and advance_steps leave the state where as many step() calls
+  // would, bit for bit; between their steps the closing half kick of one step runs in the
+  // same pass over the grains as the next step's opening half kick (one pass fewer).
+  void advance_steps(std::uint64_t n);
 
   double time() const { return time_origin_ + static_cast<double>(steps_) * config_.dt; }
   std::uint64_t steps() const { return steps_; }
@@ -133,16 +138,24 @@ class World {
  private:
   friend struct WorldCodec;
 
-  // The first half of a step: half kick, drift, the floor placed at time t, the forces
-  // reset to the weights, and the largest free displacement since the last rebuild.
+  // A step whose closing half kick (and the torques from the summed n x F_t before it) is
+  // left to the next step's first pass or to finish_step(): closing_pending_ says so.
+  void step_leaving_closing_kick();
+  // The closing half kick left pending, if any: the state of a completed step.
+  void finish_step();
+  // The first half of a step: the previous step's pending closing kick (torques, half
+  // kick), then the half kick, drift, the floor placed at time t, the forces reset to the
+  // weights, and the largest free displacement since the last rebuild.
   void kick_drift_and_measure(double half_dt, double t);
   void place_floor(double t);
   void rebuild_neighbours();
-  // Adds the contact forces to the forces in place (weights), turns the summed n x F_t
-  // into torques, and then kicks by then_kick (the step's second half kick), if given.
-  void compute_forces(double history_dt, std::optional<double> then_kick);
+  // What the force stage does after adding the contact forces to the forces in place
+  // (weights): turn the summed n x F_t into torques, and with torques_and_kick give the
+  // step's second half kick; or, pending, leave both to the next pass over the grains.
+  enum class Closing { torques, torques_and_kick, pending };
+  void compute_forces(double history_dt, Closing closing);
   template <class S, class Law>
-  void compute_forces_in(const Law& law, double history_dt, std::optional<double> then_kick);
+  void compute_forces_in(const Law& law, double history_dt, Closing closing);
   // Thread `thread` of a team of `team` works on a contiguous run of blocks with about
   // equal pair counts, and on their grains (all grains split evenly before the first list).
   std::pair<std::size_t, std::size_t> thread_blocks(int thread, int team) const;
@@ -183,6 +196,7 @@ class World {
   double time_origin_ = 0.0;
   std::uint64_t rebuilds_ = 0;
   bool prepared_ = false;
+  bool closing_pending_ = false;  // the last step's torques and closing half kick are not done
   bool rebuild_requested_ = true;
   double max_free_displacement_ = 0.0;
 };

@@ -71,26 +71,33 @@ TEST_P(History, SurvivesRebuildsResortingRemovalAndRestart) {
   EXPECT_EQ(restarted.state_hash(), reference.world.state_hash());
 }
 
+// A pile on a vibrating floor whose grains leave past the rim, threaded even at this size.
+World vibrating_pile(int dim, int threads) {
+  WorldConfig cfg = testing::config(dim, 1e4, 2.0 / 7.0, 0.8, 0.8, 20.0, 1.0);
+  cfg.floor.amplitude = 0.08;
+  cfg.floor.angular_frequency = 2 * 3.14159265358979 * 1.43;
+  cfg.floor.ramp_duration = 2.0;
+  cfg.skin = 0.3 + cfg.floor.max_excursion();
+  const double radius = dim == 2 ? 20.0 : 7.0;
+  cfg.removal_radius = radius;
+  World w(cfg, threads);
+  w.set_parallel_minimum(0);  // thread even this small scene
+  build_floor(w, radius);
+  Rng rng(11);
+  FillSpec fill;
+  fill.radius = radius;
+  fill.packing_fraction = dim == 2 ? 0.75 : 0.55;
+  fill_pile(w, fill, rng);
+  return w;
+}
+
+bool same_bits(const Array<Vec3>& a, const Array<Vec3>& b) {
+  return a.size() == b.size() && std::memcmp(a.data(), b.data(), a.size() * sizeof(Vec3)) == 0;
+}
+
 TEST_P(History, PileStateIsIdenticalForOneAndTwoThreadsAndAfterRestart) {
   const int dim = GetParam();
-  auto build = [&](int threads) {
-    WorldConfig cfg = testing::config(dim, 1e4, 2.0 / 7.0, 0.8, 0.8, 20.0, 1.0);
-    cfg.floor.amplitude = 0.08;
-    cfg.floor.angular_frequency = 2 * 3.14159265358979 * 1.43;
-    cfg.floor.ramp_duration = 2.0;
-    cfg.skin = 0.3 + cfg.floor.max_excursion();
-    const double radius = dim == 2 ? 20.0 : 7.0;
-    cfg.removal_radius = radius;
-    World w(cfg, threads);
-    w.set_parallel_minimum(0);  // thread even this small scene
-    build_floor(w, radius);
-    Rng rng(11);
-    FillSpec fill;
-    fill.radius = radius;
-    fill.packing_fraction = dim == 2 ? 0.75 : 0.55;
-    fill_pile(w, fill, rng);
-    return w;
-  };
+  const auto build = [&](int threads) { return vibrating_pile(dim, threads); };
   World one = build(1);
   World two = build(2);
   EXPECT_EQ(one.state_hash(), two.state_hash());
@@ -105,6 +112,34 @@ TEST_P(History, PileStateIsIdenticalForOneAndTwoThreadsAndAfterRestart) {
   EXPECT_GT(one.removed().count + one.contacts().size(), 0U);
   EXPECT_EQ(one.state_hash(), two.state_hash());
   EXPECT_EQ(one.state_hash(), restarted.state_hash());
+}
+
+// advance_steps and advance_to give a step's closing half kick in the next step's first
+// pass; the states they leave must be those of as many single steps, bit for bit, forces
+// and torques included (the next step and a checkpoint start from them).
+TEST_P(History, AdvancingGivesTheStateOfSingleSteps) {
+  const int dim = GetParam();
+  for (const int threads : {1, 2}) {
+    World single = vibrating_pile(dim, threads);
+    World advanced = vibrating_pile(dim, threads);
+    World to_time = vibrating_pile(dim, threads);
+    constexpr std::uint64_t kSteps = 4000;  // past the ramp and many rebuilds
+    const std::uint64_t start = single.steps();
+    for (std::uint64_t k = 0; k < kSteps; ++k) single.step();
+    advanced.advance_steps(1);
+    advanced.advance_steps(kSteps / 2 - 1);
+    advanced.advance_steps(kSteps / 2);
+    to_time.advance_to(to_time.time() + (static_cast<double>(kSteps) - 0.5) * to_time.config().dt);
+    ASSERT_EQ(single.steps(), start + kSteps);
+    ASSERT_EQ(advanced.steps(), start + kSteps);
+    ASSERT_EQ(to_time.steps(), start + kSteps);
+    EXPECT_GT(single.neighbour_rebuilds(), 10U);
+    for (const World* w : {&advanced, &to_time}) {
+      EXPECT_EQ(w->state_hash(), single.state_hash()) << threads << " threads";
+      EXPECT_TRUE(same_bits(w->grains().force, single.grains().force)) << threads << " threads";
+      EXPECT_TRUE(same_bits(w->grains().torque, single.grains().torque)) << threads << " threads";
+    }
+  }
 }
 
 TEST_P(History, TruncatedCheckpointIsRefused) {
