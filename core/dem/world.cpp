@@ -130,6 +130,15 @@ template <int Dimension>
   }
 }
 
+// The end of a step for a grain: its torque from the summed n x F_t, then (a movable
+// grain, kick given) the closing half kick.
+template <int Dimension>
+[[gnu::always_inline]] inline void close_step(Vec3& v, Vec3& w, const Vec3& f, Vec3& t, double d, bool kick,
+                                              double kick_v, double kick_w) {
+  torque_from_sum<Dimension>(t, d);
+  if (kick) half_kick<Dimension>(v, w, f, t, kick_v, kick_w);
+}
+
 }  // namespace
 
 void World::kick_drift_and_measure(double half_dt, double t) {
@@ -173,10 +182,7 @@ void World::kick_drift_and_measure(double half_dt, double t) {
       double d2, v2;
       const double kick_v = half_dt * inv_m[i], kick_w = half_dt * inv_i[i];
       if (planar) {
-        if (closing) {
-          torque_from_sum<2>(torque[i], diameter[i]);
-          half_kick<2>(v[i], w[i], f[i], torque[i], kick_v, kick_w);
-        }
+        if (closing) close_step<2>(v[i], w[i], f[i], torque[i], diameter[i], true, kick_v, kick_w);
         // In the plane the y components of x and v stay zero (as in half_kick).
         half_kick<2>(v[i], w[i], f[i], torque[i], kick_v, kick_w);
         x[i].x += dt * v[i].x;
@@ -185,10 +191,7 @@ void World::kick_drift_and_measure(double half_dt, double t) {
         d2 = mx * mx + mz * mz;
         v2 = v[i].x * v[i].x + v[i].z * v[i].z;
       } else {
-        if (closing) {
-          torque_from_sum<3>(torque[i], diameter[i]);
-          half_kick<3>(v[i], w[i], f[i], torque[i], kick_v, kick_w);
-        }
+        if (closing) close_step<3>(v[i], w[i], f[i], torque[i], diameter[i], true, kick_v, kick_w);
         half_kick<3>(v[i], w[i], f[i], torque[i], kick_v, kick_w);
         x[i] += dt * v[i];
         const Vec3 moved = x[i] - ref[i];
@@ -313,12 +316,11 @@ void World::finish_step() {
   const std::size_t n = grains_.size();
 #pragma omp parallel for schedule(static) num_threads(threads_) if (parallel(n))
   for (std::size_t i = 0; i < n; ++i) {
+    const bool movable = inv_m[i] != 0.0;
     if (planar) {
-      torque_from_sum<2>(t[i], d[i]);
-      if (inv_m[i] != 0.0) half_kick<2>(v[i], w[i], f[i], t[i], half_dt * inv_m[i], half_dt * inv_i[i]);
+      close_step<2>(v[i], w[i], f[i], t[i], d[i], movable, half_dt * inv_m[i], half_dt * inv_i[i]);
     } else {
-      torque_from_sum<3>(t[i], d[i]);
-      if (inv_m[i] != 0.0) half_kick<3>(v[i], w[i], f[i], t[i], half_dt * inv_m[i], half_dt * inv_i[i]);
+      close_step<3>(v[i], w[i], f[i], t[i], d[i], movable, half_dt * inv_m[i], half_dt * inv_i[i]);
     }
   }
 }
@@ -519,9 +521,8 @@ void World::compute_forces_in(const Law& law, double history_dt, Closing closing
       // the closing half kick of the step, over this thread's grains.
       const auto my_grains = thread_grains(omp_get_thread_num(), omp_get_num_threads());
       for (std::size_t i = my_grains.first; i < my_grains.second; ++i) {
-        torque_from_sum<S::dimension>(t[i], d[i]);
-        if (!kick || inv_m[i] == 0.0) continue;
-        half_kick<S::dimension>(v[i], w[i], f[i], t[i], half_dt * inv_m[i], half_dt * inv_i[i]);
+        close_step<S::dimension>(v[i], w[i], f[i], t[i], d[i], kick && inv_m[i] != 0.0, half_dt * inv_m[i],
+                                 half_dt * inv_i[i]);
       }
     }
   }
