@@ -226,7 +226,7 @@ void World::place_images() {
   }
 }
 
-void World::fold_images(std::optional<double> then_kick) {
+void World::fold_images(bool then_kick) {
   Vec3* f = grains_.force.data();
   Vec3* t = grains_.torque.data();
   const std::uint32_t* owner = grains_.owner.data();
@@ -237,7 +237,7 @@ void World::fold_images(std::optional<double> then_kick) {
     t[owner[g]] += back(t[g]);
   }
   if (!then_kick) return;
-  const double half_dt = *then_kick;
+  const double half_dt = 0.5 * config_.dt;
   Vec3* v = grains_.velocity.data();
   Vec3* w = grains_.spin.data();
   const double* inv_m = grains_.inverse_mass.data();
@@ -390,7 +390,7 @@ void World::compute_forces(double history_dt, Closing closing) {
   }
   // In a sector the images' torques reach their owners before the kick.
   force_loop(Closing::torques);
-  fold_images(closing == Closing::torques_and_kick ? std::optional<double>(0.5 * config_.dt) : std::nullopt);
+  fold_images(closing == Closing::torques_and_kick);
 }
 
 template <class S, class Law>

@@ -8,7 +8,6 @@
 // its contributions in the same order whatever the number of threads.
 #include <cstdint>
 #include <limits>
-#include <optional>
 #include <utility>
 #include <string>
 #include <vector>
@@ -166,9 +165,9 @@ class World {
   void check_finite() const;
   [[noreturn]] void report_overlap() const;
   // Sector: the images placed from their owners; their forces and torques rotated back
-  // onto the owners, then the closing half kick (if given); the post's push on grain i.
+  // onto the owners, then the closing half kick (with then_kick); the post's push on grain i.
   void place_images();
-  void fold_images(std::optional<double> then_kick);
+  void fold_images(bool then_kick);
   // Whether grain i's centre is within reach of the post (most grains are not: the test
   // runs for every grain every step, so it stays inline and takes no square root).
   bool near_post(std::size_t i) const {
