@@ -204,6 +204,19 @@ PooledLaw pooled_law(const std::vector<const RunRecord*>& runs, const proto::Job
 
 bool usable(const PooledLaw& law) { return law.c > 0.0 && law.mu > 0.0; }
 
+// Errors compare like with like. A mu-fixed fit's c belongs to another mu than a free
+// fit's, so c is compared only between two fits of the same kind; its mu is the repose
+// slope, not a fitted mu, so mu only between two free fits. Otherwise: not measured (NaN).
+double c_error(const PooledLaw& law, const PooledLaw& reference) {
+  if (law.mu_fixed != reference.mu_fixed) return nan;
+  return std::abs(law.c - reference.c) / reference.c;
+}
+
+double mu_error(const PooledLaw& law, const PooledLaw& reference) {
+  if (law.mu_fixed || reference.mu_fixed) return nan;
+  return std::abs(law.mu - reference.mu) / reference.mu;
+}
+
 double rms(const std::vector<double>& values) {
   double sum = 0.0;
   std::size_t n = 0;
@@ -227,6 +240,7 @@ struct Row {
   std::vector<RunRecord> runs;
   // results
   double h_l2_mean = nan, h_l2_run = nan, c = nan, mu = nan;
+  bool mu_fixed = false;  // the pooled free fit failed: c with mu fixed to the repose slope
   double c_err_mean = nan, mu_err_mean = nan, c_err_run = nan, mu_err_run = nan;
   // --sectors: the wedge (0: the whole pile) and the disk of the comparison.
   double sector_deg = nan, disk_radius_mm = nan;
@@ -265,9 +279,10 @@ void compare(Row& row, const Row& reference, const proto::JobSpec& spec, double 
   const PooledLaw law = pooled_law(pointers(row.runs), spec);
   row.c = law.c;
   row.mu = law.mu;
+  row.mu_fixed = law.mu_fixed;
   row.h_l2_mean = self ? 0.0 : relative_l2(mean_field(pointers(row.runs)), ref_mean, grid, min_r_mm);
-  row.c_err_mean = std::abs(law.c - ref_law.c) / ref_law.c;
-  row.mu_err_mean = std::abs(law.mu - ref_law.mu) / ref_law.mu;
+  row.c_err_mean = c_error(law, ref_law);
+  row.mu_err_mean = mu_error(law, ref_law);
   std::vector<double> h_errors, c_errors, mu_errors;
   for (std::size_t k = 0; k < row.runs.size(); ++k) {
     const RunRecord& run = row.runs[k];
@@ -280,8 +295,8 @@ void compare(Row& row, const Row& reference, const proto::JobSpec& spec, double 
     }
     h_errors.push_back(relative_l2(field_of(run.series), against, grid, min_r_mm));
     const PooledLaw own = law_of(run.analysis.fits, run.repose_slope);
-    c_errors.push_back((own.c - against_law.c) / against_law.c);
-    mu_errors.push_back((own.mu - against_law.mu) / against_law.mu);
+    c_errors.push_back(c_error(own, against_law));
+    mu_errors.push_back(mu_error(own, against_law));
   }
   row.h_l2_run = rms(h_errors);
   row.c_err_run = rms(c_errors);
@@ -434,7 +449,7 @@ void write_csv(const std::string& path, const std::vector<Row>& rows) {
   out << "# bench_speed_vs_error: per-run means; errors relative, against the reference of the row's dimension\n";
   out << "label,model,dimension,dt_fraction,stiffness_kn,cells,ndt_dt_ms,initial,runs,grains,steps,settle_s,"
          "cpu_s,wall_s,h_l2_mean,h_l2_run,c,mu,c_err_mean,mu_err_mean,c_err_run,mu_err_run,calibration,"
-         "sector_deg,disk_radius_mm\n";
+         "sector_deg,disk_radius_mm,mu_fixed\n";
   for (const Row& r : rows) {
     out << r.label << ',' << r.model << ',' << r.dimension << ',' << csv_number(r.dt_fraction) << ','
         << csv_number(r.stiffness_kn) << ',' << (r.cells ? std::to_string(r.cells) : "") << ','
@@ -444,7 +459,8 @@ void write_csv(const std::string& path, const std::vector<Row>& rows) {
         << csv_number(r.mean_wall()) << ',' << csv_number(r.h_l2_mean) << ',' << csv_number(r.h_l2_run) << ','
         << csv_number(r.c) << ',' << csv_number(r.mu) << ',' << csv_number(r.c_err_mean) << ','
         << csv_number(r.mu_err_mean) << ',' << csv_number(r.c_err_run) << ',' << csv_number(r.mu_err_run)
-        << ',' << r.calibration << ',' << csv_number(r.sector_deg) << ',' << csv_number(r.disk_radius_mm) << '\n';
+        << ',' << r.calibration << ',' << csv_number(r.sector_deg) << ',' << csv_number(r.disk_radius_mm) << ','
+        << (r.mu_fixed ? "1" : "") << '\n';
   }
   if (!out) throw std::runtime_error("cannot write " + path);
 }
@@ -478,9 +494,12 @@ void print_table(const std::vector<Row>& rows) {
               "| c err (pooled) | mu err (pooled) | c err (one run) | mu err (one run) |\n");
   std::printf("|---|---|---|---|---|---|---|---|---|---|---|---|---|---|\n");
   for (const Row& r : rows) {
-    std::printf("| %s | %zu | %.0f | %.0f | %.4g | %.4g | %.3f | %.3f | %.4f | %.4f | %.3f | %.3f | %.3f | %.3f |\n",
+    // A mu-fixed fit's mu is the repose slope it was given, in brackets.
+    char mu[32];
+    std::snprintf(mu, sizeof mu, "%s%.4f%s", r.mu_fixed ? "(" : "", r.mu, r.mu_fixed ? ")" : "");
+    std::printf("| %s | %zu | %.0f | %.0f | %.4g | %.4g | %.3f | %.3f | %.4f | %s | %.3f | %.3f | %.3f | %.3f |\n",
                 r.label.c_str(), r.runs.size(), r.mean(&RunRecord::grains), r.mean(&RunRecord::steps), r.mean_cpu(),
-                r.mean_wall(), r.h_l2_mean, r.h_l2_run, r.c, r.mu, r.c_err_mean, r.mu_err_mean, r.c_err_run,
+                r.mean_wall(), r.h_l2_mean, r.h_l2_run, r.c, mu, r.c_err_mean, r.mu_err_mean, r.c_err_run,
                 r.mu_err_run);
   }
 }

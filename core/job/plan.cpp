@@ -72,21 +72,23 @@ double csv_number(const std::string& text) {
 // test PlanTable.BuiltInMatchesBenchmarkFile checks that the two agree.
 constexpr const char* kMeasuredTable = R"csv(
 # bench_speed_vs_error: per-run means; errors relative, against the reference of the row's dimension
-label,model,dimension,dt_fraction,stiffness_kn,cells,ndt_dt_ms,initial,runs,grains,steps,settle_s,cpu_s,wall_s,h_l2_mean,h_l2_run,c,mu,c_err_mean,mu_err_mean,c_err_run,mu_err_run
-dem 2D dt=t_col/40 kn=1e4,dem,2,40,10000,,,,4,702.5,459570,0.577644,16.5863,40.7121,0,0.0593142,0.109564,0.432494,0,0,0.978383,0.379562
-dem 2D dt=t_col/20 kn=1e4,dem,2,20,10000,,,,3,704.333,205202,0.38212,7.35293,14.5283,0.043097,0.0579946,0.0578024,0.355546,0.472433,0.177918,0.997787,0.37097
-dem 2D dt=t_col/10 kn=1e4,dem,2,10,10000,,,,3,704.333,101680,0.367461,4.05661,7.77161,0.0408397,0.0538229,0.0571128,0.336158,0.478726,0.222747,0.608949,0.294263
-dem 2D dt=t_col/20 kn=1e5,dem,2,20,100000,,,,3,704.333,711402,0.539306,22.772,37.7183,0.0447186,0.0592423,0.0919553,0.447043,0.160717,0.0336383,0.663117,0.265587
-ndt 2D 20 cells dt=5ms,ndt,2,,,20,5,t0,1,0,200,0,0.0004,0.0004001,0.225359,0.225359,0.112594,0.440448,0.0276583,0.0183902,0.0276583,0.0183902
-ndt 2D 40 cells dt=5ms,ndt,2,,,40,5,t0,1,0,200,0,0.000778,0.00077811,0.225834,0.225834,0.109201,0.435885,0.00331506,0.00783945,0.00331506,0.00783945
-ndt 2D 80 cells dt=5ms,ndt,2,,,80,5,t0,1,0,200,0,0.001534,0.00153456,0.225991,0.225991,0.108354,0.434737,0.0110443,0.00518455,0.0110443,0.00518455
-ndt 2D 160 cells dt=5ms,ndt,2,,,160,5,t0,1,0,200,0,0.003026,0.0030265,0.226032,0.226032,0.108144,0.434452,0.0129609,0.00452733,0.0129609,0.00452733
-ndt 2D 400 cells dt=5ms,ndt,2,,,400,5,t0,1,0,200,0,0.007718,0.0197603,0.226042,0.226042,0.108085,0.434373,0.0134987,0.0043426,0.0134987,0.0043426
-ndt 2D 160 cells dt=1.25ms,ndt,2,,,160,1.25,t0,1,0,800,0,0.011,0.0270669,0.227918,0.227918,0.10823,0.433917,0.012174,0.00329014,0.012174,0.00329014
-dem 3D dt=t_col/20 kn=1e4,dem,3,20,10000,,,,2,3486.5,139645,0.360693,39.6847,79.6744,0,0.0462177,0.0117917,0.172636,0,0,0.279969,0.0952433
-ndt 3D 20 cells dt=5ms,ndt,3,,,20,5,t0,1,0,100,0,0.000318,0.000317935,0.648656,0.648656,,0.172636,,0,,0
-ndt 3D 80 cells dt=5ms,ndt,3,,,80,5,t0,1,0,100,0,0.001247,0.00124873,0.649339,0.649339,,0.172636,,0,,0
-ndt 3D 400 cells dt=5ms,ndt,3,,,400,5,t0,1,0,100,0,0.005974,0.0059778,0.649374,0.649374,,0.172636,,0,,0
+label,model,dimension,dt_fraction,stiffness_kn,cells,ndt_dt_ms,initial,runs,grains,steps,settle_s,cpu_s,wall_s,h_l2_mean,h_l2_run,c,mu,c_err_mean,mu_err_mean,c_err_run,mu_err_run,calibration,sector_deg,disk_radius_mm,mu_fixed
+dem 2D dt=t_col/40 kn=1e4,dem,2,40,10000,,,,4,702.5,462938,0.591036,7.02596,7.02616,0,0.0545681,0.0864357,0.404727,0,0,4.26165,0.661209,,,,
+dem 2D dt=t_col/20 kn=1e4,dem,2,20,10000,,,,3,704.333,214032,0.452354,3.26092,3.26102,0.0334139,0.0498879,0.0426633,0.307156,0.506416,0.241079,0.53286,0.252516,,,,
+dem 2D dt=t_col/10 kn=1e4,dem,2,10,10000,,,,3,704.333,113230,0.551192,1.94809,1.94816,0.0317492,0.0535581,0.0579981,0.357123,0.329003,0.117621,0.443932,0.135719,,,,
+dem 2D dt=t_col/20 kn=1e5,dem,2,20,100000,,,,3,704.333,674482,0.446445,9.23731,9.23755,0.0486297,0.0639776,0.0512854,0.353638,0.406665,0.126231,0.428341,0.130305,,,,
+ndt 2D 20 cells dt=5ms,ndt,2,,,20,5,t0,1,0,200,0,0.000353,0.000352512,0.239594,0.239594,0.0830104,0.396404,0.0396286,0.0205641,0.0396286,0.0205641,points,,,
+ndt 2D 40 cells dt=5ms,ndt,2,,,40,5,t0,1,0,200,0,0.000672,0.00067179,0.240044,0.240044,0.0867647,0.404949,0.00380661,0.000549151,0.00380661,0.000549151,points,,,
+ndt 2D 80 cells dt=5ms,ndt,2,,,80,5,t0,1,0,200,0,0.001311,0.00131089,0.24019,0.24019,0.0877547,0.407164,0.0152596,0.00602047,0.0152596,0.00602047,points,,,
+ndt 2D 160 cells dt=5ms,ndt,2,,,160,5,t0,1,0,200,0,0.00259,0.00259004,0.240227,0.240227,0.0880009,0.407714,0.018108,0.00738069,0.018108,0.00738069,points,,,
+ndt 2D 400 cells dt=5ms,ndt,2,,,400,5,t0,1,0,200,0,0.006774,0.00677403,0.240235,0.240235,0.0880704,0.407869,0.0189119,0.00776367,0.0189119,0.00776367,points,,,
+ndt 2D 160 cells dt=1.25ms,ndt,2,,,160,1.25,t0,1,0,800,0,0.009598,0.00959769,0.242403,0.242403,0.0875711,0.406126,0.0131355,0.0034554,0.0131355,0.0034554,points,,,
+ndt 2D 80 cells dt=5ms profile-calibrated (mu at its bound 2),ndt,2,,,80,5,t0,1,0,200,0,0.001334,0.00133457,0.0877538,0.0877538,6.05477,2.91329,69.0494,6.19816,69.0494,6.19816,profile,,,
+ndt 2D 80 cells dt=5ms profile-calibrated (outer 1.5 mm left out of the fit),ndt,2,,,80,5,t0,1,0,200,0,0.00129,0.00129016,0.0987871,0.0987871,0.682573,1.05662,6.89689,1.6107,6.89689,1.6107,profile,,,
+dem 3D dt=t_col/20 kn=1e4,dem,3,20,10000,,,,2,3486.5,143462,0.391048,16.8693,16.8699,0,0.0396404,0.0483989,0.360552,0,,0.301258,,,,,1
+ndt 3D 20 cells dt=5ms,ndt,3,,,20,5,t0,1,0,100,0,0.000214,0.000213888,0.449031,0.449031,,0.360552,,,,,points,,,1
+ndt 3D 80 cells dt=5ms,ndt,3,,,80,5,t0,1,0,100,0,0.000818,0.00081834,0.450753,0.450753,,0.360552,,,,,points,,,1
+ndt 3D 400 cells dt=5ms,ndt,3,,,400,5,t0,1,0,100,0,0.004036,0.00403599,0.450867,0.450867,,0.360552,,,,,points,,,1
 )csv";
 
 // bench/sector_vs_whole.csv as measured (bench/RESULTS.md, "Periodic sectors against the
@@ -249,8 +251,12 @@ PlanModel plan_model_from_csv(const std::string& csv) {
         settle_sum += runs * csv_number(get("settle_s"));
         settle_runs += runs;
       } else {
-        // Only the solver's own step (5 ms) is a fidelity a JobSpec can ask for.
+        // Only the solver's own step (5 ms) is a fidelity a JobSpec can ask for, and only
+        // the calibration that --calibrated-from does by default (the pooled point fit);
+        // the rows calibrated on the whole profile answer another question (docs/plan.md).
         if (std::abs(csv_number(get("ndt_dt_ms")) - 5.0) > 1e-9) continue;
+        const std::string calibration = get_optional("calibration");
+        if (!calibration.empty() && calibration != "points") continue;
         f.cells = static_cast<std::uint32_t>(csv_number(get("cells")));
         ndt_work += runs * csv_number(get("cells")) * csv_number(get("steps"));
         ndt_cpu += runs * cpu;

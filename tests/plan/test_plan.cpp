@@ -82,6 +82,21 @@ TEST(PlanTable, RatesAreTotalsOverRows) {
   EXPECT_DOUBLE_EQ(m.fidelities[1].c_error, 0.40);
 }
 
+// The benchmark also runs the continuum model calibrated on the whole h(r, t); a job's
+// --calibrated-from fits points by default, so such a row is not a fidelity the plan offers,
+// and its time does not enter the continuum rate.
+TEST(PlanTable, ProfileCalibratedRowsAreNotOffered) {
+  const char* table = R"csv(label,model,dimension,dt_fraction,stiffness_kn,cells,ndt_dt_ms,initial,runs,grains,steps,settle_s,cpu_s,wall_s,h_l2_mean,h_l2_run,c,mu,c_err_mean,mu_err_mean,c_err_run,mu_err_run,calibration
+a,dem,2,20,10000,,,,3,700,200000,0.5,8,9,0,0.10,0.03,0.3,0,0,0.30,0.05,
+e,ndt,2,,,80,5,t0,1,0,200,0,0.002,0.002,0.24,0.24,0.03,0.3,0.01,0.01,0.01,0.01,points
+p,ndt,2,,,80,5,t0,1,0,200,0,0.5,0.5,0.09,0.09,0.6,1.0,6.9,1.6,6.9,1.6,profile
+)csv";
+  const PlanModel m = plan_model_from_csv(table);
+  ASSERT_EQ(m.fidelities.size(), 2u);
+  EXPECT_DOUBLE_EQ(m.fidelities[1].profile_error, 0.24);
+  EXPECT_NEAR(m.rates.ndt_cell_steps_per_s, 80.0 * 200 / 0.002, 1e-6);
+}
+
 TEST(PlanTable, MalformedRowNamesItsLine) {
   const std::string bad = std::string(kTable) + "h,dem,4,20,1e4,,,,1,1,1,0,1,1,0,0,0,0,0,0,0,0\n";
   try {
