@@ -441,6 +441,14 @@ void World::compute_forces_in(const Law& law, double history_dt, Closing closing
         const std::uint32_t block_end = pair_begin[block_begin[b + 1]];
         for (std::uint32_t chunk = pair_begin[block_begin[b]]; chunk < block_end; chunk += kContactBatch) {
           const std::uint32_t end = std::min(block_end, chunk + kContactBatch);
+          if constexpr (S::dimension == 3) {
+            // The next chunk's springs: at a large pile's size they come from main memory,
+            // sparsely (only the touching pairs' are read), and the hardware prefetch lags.
+            const std::uint32_t ahead_end = std::min(block_end, end + kContactBatch);
+            const char* line = reinterpret_cast<const char*>(spring + end);
+            const char* last = reinterpret_cast<const char*>(spring + ahead_end);
+            for (; line < last; line += 64) __builtin_prefetch(line);
+          }
           std::uint32_t touching = 0;
           for (std::uint32_t p = chunk; p < end; ++p) {
             const std::uint32_t i = first[p], j = second[p];
@@ -448,6 +456,12 @@ void World::compute_forces_in(const Law& law, double history_dt, Closing closing
             const double contact_distance = 0.5 * (d[i] + d[j]);
             const double dist2 = S::dimension == 2 ? r_ij.x * r_ij.x + r_ij.z * r_ij.z : dot(r_ij, r_ij);
             const std::uint8_t now = dist2 <= contact_distance * contact_distance ? 1U : 0U;
+            if constexpr (S::dimension == 3) {
+              // The partner's velocity and spin, read below if the pair touches: the
+              // partner is often in the next slab of cells, whose grains are not in cache.
+              __builtin_prefetch(&v[j]);
+              __builtin_prefetch(&w[j]);
+            }
             touching_pair[touching] = p;
             touched_before[touching] = in_contact[p];
             in_contact[p] = now;
