@@ -14,13 +14,33 @@ endif()
 # its scalar remainder give the same bits (results are independent of the thread count).
 set(CMAKE_CXX_FLAGS_RELEASE "-O3 -DNDEBUG -fno-math-errno -ffp-contract=off")
 set(CMAKE_CXX_FLAGS_RELWITHDEBINFO "-O3 -g -fno-math-errno -ffp-contract=off")
-# One instruction set for the whole build (-march), e.g. x86-64-v3 (AVX2: 4 double lanes
-# in the contact law instead of SSE2's 2). Empty, the default, builds for any x86-64.
-# bench/RESULTS.md ("Instruction sets") measured x86-64-v3 6-9 % faster with the same
-# state hashes. Every machine that runs the binaries, Slurm nodes included, must have it.
-set(PILEFLOW_ARCH "" CACHE STRING "-march for the whole build (empty: any x86-64)")
-if(PILEFLOW_ARCH)
-  add_compile_options(-march=${PILEFLOW_ARCH})
+# One instruction set for the whole build (-march). "auto", the default of a fresh build
+# directory: x86-64-v3 (AVX2: 4 double lanes in the contact law instead of SSE2's 2) when
+# the compiler takes it and the machine that builds has AVX2, FMA and BMI2; otherwise
+# any x86-64. Empty: any x86-64, for binaries that must run on older machines (Slurm nodes
+# included). Any other value is passed as -march. bench/RESULTS.md ("Instruction sets")
+# measured x86-64-v3 5-12 % faster with the same state hashes. The binaries refuse to start,
+# with a message, on a CPU that lacks what the build needs (core/util/cpu_check.cpp).
+set(PILEFLOW_ARCH "auto" CACHE STRING "-march for the whole build (auto: x86-64-v3 where this machine has it; empty: any x86-64)")
+set(PILEFLOW_MARCH "${PILEFLOW_ARCH}")
+if(PILEFLOW_ARCH STREQUAL "auto")
+  include(CheckCXXCompilerFlag)
+  include(CheckCXXSourceRuns)
+  check_cxx_compiler_flag(-march=x86-64-v3 PILEFLOW_COMPILER_HAS_X86_64_V3)
+  check_cxx_source_runs([=[
+    int main() {
+      __builtin_cpu_init();
+      return __builtin_cpu_supports("avx2") && __builtin_cpu_supports("fma") && __builtin_cpu_supports("bmi2") ? 0 : 1;
+    }]=] PILEFLOW_HOST_HAS_X86_64_V3)
+  if(PILEFLOW_COMPILER_HAS_X86_64_V3 AND PILEFLOW_HOST_HAS_X86_64_V3)
+    set(PILEFLOW_MARCH x86-64-v3)
+  else()
+    set(PILEFLOW_MARCH "")
+  endif()
+  message(STATUS "PILEFLOW_ARCH=auto: -march=${PILEFLOW_MARCH} (empty: any x86-64)")
+endif()
+if(PILEFLOW_MARCH)
+  add_compile_options(-march=${PILEFLOW_MARCH})
 endif()
 # Binaries land in build/ itself (ARCHITECTURE.md: build/pileflowd, build/pileflow).
 set(CMAKE_RUNTIME_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR})
