@@ -19,7 +19,7 @@ set(CMAKE_CXX_FLAGS_RELWITHDEBINFO "-O3 -g -fno-math-errno -ffp-contract=off")
 # the compiler takes it and the machine that builds has AVX2, FMA and BMI2; otherwise
 # any x86-64. Empty: any x86-64, for binaries that must run on older machines (Slurm nodes
 # included). Any other value is passed as -march. bench/RESULTS.md ("Instruction sets")
-# measured x86-64-v3 5-12 % faster with the same state hashes. The binaries refuse to start,
+# measured x86-64-v3 3-14 % faster with the same state hashes. The binaries refuse to start,
 # with a message, on a CPU that lacks what the build needs (core/util/cpu_check.cpp).
 set(PILEFLOW_ARCH "auto" CACHE STRING "-march for the whole build (auto: x86-64-v3 where this machine has it; empty: any x86-64)")
 set(PILEFLOW_MARCH "${PILEFLOW_ARCH}")
