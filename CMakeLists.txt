@@ -39,8 +39,11 @@ if(PILEFLOW_ARCH STREQUAL "auto")
   endif()
   message(STATUS "PILEFLOW_ARCH=auto: -march=${PILEFLOW_MARCH} (empty: any x86-64)")
 endif()
+# The flag itself, also recorded in the provenance (core/CMakeLists.txt).
+set(PILEFLOW_MARCH_FLAG "")
 if(PILEFLOW_MARCH)
-  add_compile_options(-march=${PILEFLOW_MARCH})
+  set(PILEFLOW_MARCH_FLAG "-march=${PILEFLOW_MARCH}")
+  add_compile_options(${PILEFLOW_MARCH_FLAG})
 endif()
 # Binaries land in build/ itself (ARCHITECTURE.md: build/pileflowd, build/pileflow).
 set(CMAKE_RUNTIME_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR})

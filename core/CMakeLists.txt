@@ -31,11 +31,7 @@ endif()
 # object, changes only when the revision does.
 find_package(Git QUIET)
 string(TOUPPER "${CMAKE_BUILD_TYPE}" pileflow_build_type_upper)
-set(pileflow_march_flag "")
-if(PILEFLOW_MARCH)
-  set(pileflow_march_flag "-march=${PILEFLOW_MARCH}")
-endif()
-string(STRIP "${CMAKE_CXX_FLAGS} ${CMAKE_CXX_FLAGS_${pileflow_build_type_upper}} ${pileflow_march_flag}" PILEFLOW_BUILD_FLAGS)
+string(STRIP "${CMAKE_CXX_FLAGS} ${CMAKE_CXX_FLAGS_${pileflow_build_type_upper}} ${PILEFLOW_MARCH_FLAG}" PILEFLOW_BUILD_FLAGS)
 set(pileflow_build_info ${CMAKE_CURRENT_BINARY_DIR}/generated/build_info.cpp)
 set(pileflow_build_info_command ${CMAKE_COMMAND}
     -DTEMPLATE=${CMAKE_CURRENT_SOURCE_DIR}/util/build_info.cpp.in -DOUTPUT=${pileflow_build_info}
