@@ -6,6 +6,7 @@
 #include <numbers>
 #include <omp.h>
 #include <stdexcept>
+#include <thread>
 
 #include "core/dem/blowup.h"
 #include "core/dem/contact_batch.h"
@@ -340,13 +341,24 @@ void World::advance_steps(std::uint64_t n) {
   finish_step();
 }
 
+void World::BlockFlag::wait_for(std::uint64_t n) const {
+  // The neighbour's first block is the first thing it does, so this rarely spins; should
+  // the threads outnumber the cores, it lets the neighbour run.
+  for (unsigned spins = 0; evaluation.load(std::memory_order_acquire) != n; ++spins) {
+#if defined(__x86_64__) || defined(__i386__)
+    __builtin_ia32_pause();
+#endif
+    if (spins >= 1024) std::this_thread::yield();
+  }
+}
+
 std::pair<std::size_t, std::size_t> World::thread_blocks(int thread, int team) const {
   const auto& block_begin = contacts_.block_begin;
   const std::size_t blocks = block_begin.empty() ? 0 : block_begin.size() - 1;
   const auto start = [&](int k) -> std::size_t {
     if (k <= 0) return 0;
     if (k >= team) return blocks;
-    // The first block whose first pair is at or past k/team of the pairs.
+    // The first block whose first pair is at or past the thread's share of the pairs.
     const std::uint64_t target = static_cast<std::uint64_t>(contacts_.size()) * static_cast<std::uint64_t>(k) /
                                  static_cast<std::uint64_t>(team);
     std::size_t lo = 0, hi = blocks;
@@ -415,117 +427,131 @@ void World::compute_forces_in(const Law& law, double history_dt, Closing closing
   const double* inv_i = grains_.inverse_inertia.data();
   double worst_overlap = 0.0;
 
+  // The hand-off between neighbouring threads (see the stage below): block b's flag holds
+  // this evaluation's number once its pairs are done.
+  const std::size_t blocks = contacts_.block_begin.empty() ? 0 : contacts_.block_begin.size() - 1;
+  if (block_done_.size() < blocks + 1) block_done_ = std::vector<BlockFlag>(blocks + 1);
+  const std::uint64_t evaluation = ++force_evaluations_;
+  BlockFlag* done = block_done_.data();
+  if (sweep_orders_.size() < static_cast<std::size_t>(threads_)) sweep_orders_.resize(static_cast<std::size_t>(threads_));
+
 #pragma omp parallel num_threads(threads_) if (parallel(pairs))
   {
-    // Stage: contacts, the even blocks and then the odd ones. A pair adds its force to
-    // both of its grains (i in block b, j in b or b + 1), so two blocks of one parity
-    // never write the same grain; within a block the pairs run in list order.
+    // Stage: contacts. A pair adds its force to both of its grains (i in block b, j in b or
+    // b + 1), so a grain of block b gets the contributions of blocks b - 1 and b; it takes
+    // those of the even one of the two first, each block's in list order, so every grain
+    // sums its contributions in the same order at any thread count.
     // Each thread sweeps a contiguous run of blocks (about equal pair counts), so its
-    // grains stay in its cache from step to step; any split gives the same result.
-    const auto my_blocks = thread_blocks(omp_get_thread_num(), omp_get_num_threads());
+    // grains stay in its cache from step to step, in block_sweep's order: an odd block
+    // after both its even neighbours. Where that neighbour is another thread's (at the
+    // ends of the run), it waits for that block's flag, which the other thread sets first
+    // thing; no barrier.
+    const int me = omp_get_thread_num();
+    const auto my_blocks = thread_blocks(me, omp_get_num_threads());
     double my_worst_overlap = 0.0;
-    for (std::size_t parity = 0; parity < 2; ++parity) {
-      if (parity == 1) {
-#pragma omp barrier
-      }
-      for (std::size_t b = my_blocks.first + (my_blocks.first % 2 == parity ? 0 : 1); b < my_blocks.second; b += 2) {
-        // The block's pairs a batch of candidates at a time, in list order: first which
-        // of them touch (no branch per pair: each is written to the batch and only the
-        // touching ones advance it), then the contact law on the touching ones,
-        // a SIMD vector at a time, then each pair's force added to its two grains in list
-        // order, so every grain sums its contributions in the same order at any thread
-        // count.
-        std::uint32_t touching_pair[kContactBatch];
-        std::uint8_t touched_before[kContactBatch];
-        ContactBatchOf<S, Law> batch;
-        const std::uint32_t block_end = pair_begin[block_begin[b + 1]];
-        for (std::uint32_t chunk = pair_begin[block_begin[b]]; chunk < block_end; chunk += kContactBatch) {
-          const std::uint32_t end = std::min(block_end, chunk + kContactBatch);
+    std::vector<BlockVisit>& order = sweep_orders_[static_cast<std::size_t>(me)];
+    block_sweep(my_blocks.first, my_blocks.second, blocks, order);
+    for (const BlockVisit& visit : order) {
+      const std::size_t b = visit.block;
+      if (visit.wait_before) done[b - 1].wait_for(evaluation);
+      if (visit.wait_after) done[b + 1].wait_for(evaluation);
+      // The block's pairs a batch of candidates at a time, in list order: first which
+      // of them touch (no branch per pair: each is written to the batch and only the
+      // touching ones advance it), then the contact law on the touching ones,
+      // a SIMD vector at a time, then each pair's force added to its two grains in list
+      // order, so every grain sums its contributions in the same order at any thread
+      // count.
+      std::uint32_t touching_pair[kContactBatch];
+      std::uint8_t touched_before[kContactBatch];
+      ContactBatchOf<S, Law> batch;
+      const std::uint32_t block_end = pair_begin[block_begin[b + 1]];
+      for (std::uint32_t chunk = pair_begin[block_begin[b]]; chunk < block_end; chunk += kContactBatch) {
+        const std::uint32_t end = std::min(block_end, chunk + kContactBatch);
+        if constexpr (S::dimension == 3) {
+          // The next chunk's springs: at a large pile's size they come from main memory,
+          // sparsely (only the touching pairs' are read), and the hardware prefetch lags.
+          const std::uint32_t ahead_end = std::min(block_end, end + kContactBatch);
+          const char* line = reinterpret_cast<const char*>(spring + end);
+          const char* last = reinterpret_cast<const char*>(spring + ahead_end);
+          for (; line < last; line += 64) __builtin_prefetch(line);
+        }
+        std::uint32_t touching = 0;
+        for (std::uint32_t p = chunk; p < end; ++p) {
+          const std::uint32_t i = first[p], j = second[p];
+          const Vec3 r_ij = x[i] - x[j];
+          const double contact_distance = 0.5 * (d[i] + d[j]);
+          const double dist2 = S::dimension == 2 ? r_ij.x * r_ij.x + r_ij.z * r_ij.z : dot(r_ij, r_ij);
+          const std::uint8_t now = dist2 <= contact_distance * contact_distance ? 1U : 0U;
           if constexpr (S::dimension == 3) {
-            // The next chunk's springs: at a large pile's size they come from main memory,
-            // sparsely (only the touching pairs' are read), and the hardware prefetch lags.
-            const std::uint32_t ahead_end = std::min(block_end, end + kContactBatch);
-            const char* line = reinterpret_cast<const char*>(spring + end);
-            const char* last = reinterpret_cast<const char*>(spring + ahead_end);
-            for (; line < last; line += 64) __builtin_prefetch(line);
+            // The partner's velocity and spin, read below if the pair touches: the
+            // partner is often in the next slab of cells, whose grains are not in cache.
+            __builtin_prefetch(&v[j]);
+            __builtin_prefetch(&w[j]);
           }
-          std::uint32_t touching = 0;
-          for (std::uint32_t p = chunk; p < end; ++p) {
-            const std::uint32_t i = first[p], j = second[p];
-            const Vec3 r_ij = x[i] - x[j];
-            const double contact_distance = 0.5 * (d[i] + d[j]);
-            const double dist2 = S::dimension == 2 ? r_ij.x * r_ij.x + r_ij.z * r_ij.z : dot(r_ij, r_ij);
-            const std::uint8_t now = dist2 <= contact_distance * contact_distance ? 1U : 0U;
-            if constexpr (S::dimension == 3) {
-              // The partner's velocity and spin, read below if the pair touches: the
-              // partner is often in the next slab of cells, whose grains are not in cache.
-              __builtin_prefetch(&v[j]);
-              __builtin_prefetch(&w[j]);
-            }
-            touching_pair[touching] = p;
-            touched_before[touching] = in_contact[p];
-            in_contact[p] = now;
-            touching += now;
+          touching_pair[touching] = p;
+          touched_before[touching] = in_contact[p];
+          in_contact[p] = now;
+          touching += now;
+        }
+        for (std::uint32_t k = 0; k < touching; ++k) {
+          const std::uint32_t p = touching_pair[k];
+          const std::uint32_t i = first[p], j = second[p];
+          // The same operations as the candidate loop's, so the same bits, for the few
+          // candidates that touch.
+          const Vec3 r_ij = x[i] - x[j];
+          batch.rx[k] = r_ij.x;
+          batch.rz[k] = r_ij.z;
+          if constexpr (S::dimension == 3) batch.ry[k] = r_ij.y;
+          batch.dist2[k] = S::dimension == 2 ? r_ij.x * r_ij.x + r_ij.z * r_ij.z : dot(r_ij, r_ij);
+          batch.reach[k] = 0.5 * (d[i] + d[j]);
+          // A contact that has just formed starts from no history (SPEC §3).
+          const Vec3 u = touched_before[k] ? spring[p] : Vec3{};
+          batch.ux[k] = u.x;
+          batch.uz[k] = u.z;
+          const Vec3 relative_velocity = v[i] - v[j];
+          batch.vx[k] = relative_velocity.x;
+          batch.vz[k] = relative_velocity.z;
+          if constexpr (Law::kPairConstants > 0) {
+            double constants[Law::kPairConstants];
+            law.pair_constants(d[i], d[j], inv_m[i], inv_m[j], constants);
+            for (std::size_t c = 0; c < Law::kPairConstants; ++c) batch.pair[c][k] = constants[c];
           }
-          for (std::uint32_t k = 0; k < touching; ++k) {
-            const std::uint32_t p = touching_pair[k];
-            const std::uint32_t i = first[p], j = second[p];
-            // The same operations as the candidate loop's, so the same bits, for the few
-            // candidates that touch.
-            const Vec3 r_ij = x[i] - x[j];
-            batch.rx[k] = r_ij.x;
-            batch.rz[k] = r_ij.z;
-            if constexpr (S::dimension == 3) batch.ry[k] = r_ij.y;
-            batch.dist2[k] = S::dimension == 2 ? r_ij.x * r_ij.x + r_ij.z * r_ij.z : dot(r_ij, r_ij);
-            batch.reach[k] = 0.5 * (d[i] + d[j]);
-            // A contact that has just formed starts from no history (SPEC §3).
-            const Vec3 u = touched_before[k] ? spring[p] : Vec3{};
-            batch.ux[k] = u.x;
-            batch.uz[k] = u.z;
-            const Vec3 relative_velocity = v[i] - v[j];
-            batch.vx[k] = relative_velocity.x;
-            batch.vz[k] = relative_velocity.z;
-            if constexpr (Law::kPairConstants > 0) {
-              double constants[Law::kPairConstants];
-              law.pair_constants(d[i], d[j], inv_m[i], inv_m[j], constants);
-              for (std::size_t c = 0; c < Law::kPairConstants; ++c) batch.pair[c][k] = constants[c];
-            }
-            if constexpr (S::dimension == 3) {
-              batch.uy[k] = u.y;
-              batch.vy[k] = relative_velocity.y;
-              const Vec3 lever = (0.5 * d[i]) * w[i] + (0.5 * d[j]) * w[j];
-              batch.lx[k] = lever.x;
-              batch.ly[k] = lever.y;
-              batch.lz[k] = lever.z;
-            } else {
-              batch.lever[k] = (0.5 * d[i]) * w[i].y + (0.5 * d[j]) * w[j].y;
-            }
-          }
-          batch.evaluate(touching, law, dt);
-          for (std::uint32_t k = 0; k < touching; ++k) {
-            const std::uint32_t p = touching_pair[k];
-            const std::uint32_t i = first[p], j = second[p];
-            if constexpr (S::dimension == 3) {
-              spring[p] = {batch.ux[k], batch.uy[k], batch.uz[k]};
-              const Vec3 force{batch.fx[k], batch.fy[k], batch.fz[k]};
-              const Vec3 nxf{batch.tx[k], batch.ty[k], batch.tz[k]};
-              f[i] += force;
-              t[i] += nxf;
-              f[j] -= force;
-              t[j] += nxf;
-            } else {
-              spring[p] = {batch.ux[k], 0.0, batch.uz[k]};
-              f[i].x += batch.fx[k];
-              f[i].z += batch.fz[k];
-              t[i].y += batch.nxf[k];
-              f[j].x -= batch.fx[k];
-              f[j].z -= batch.fz[k];
-              t[j].y += batch.nxf[k];
-            }
-            my_worst_overlap = std::max(my_worst_overlap, batch.overlap[k] / std::min(d[i], d[j]));
+          if constexpr (S::dimension == 3) {
+            batch.uy[k] = u.y;
+            batch.vy[k] = relative_velocity.y;
+            const Vec3 lever = (0.5 * d[i]) * w[i] + (0.5 * d[j]) * w[j];
+            batch.lx[k] = lever.x;
+            batch.ly[k] = lever.y;
+            batch.lz[k] = lever.z;
+          } else {
+            batch.lever[k] = (0.5 * d[i]) * w[i].y + (0.5 * d[j]) * w[j].y;
           }
         }
+        batch.evaluate(touching, law, dt);
+        for (std::uint32_t k = 0; k < touching; ++k) {
+          const std::uint32_t p = touching_pair[k];
+          const std::uint32_t i = first[p], j = second[p];
+          if constexpr (S::dimension == 3) {
+            spring[p] = {batch.ux[k], batch.uy[k], batch.uz[k]};
+            const Vec3 force{batch.fx[k], batch.fy[k], batch.fz[k]};
+            const Vec3 nxf{batch.tx[k], batch.ty[k], batch.tz[k]};
+            f[i] += force;
+            t[i] += nxf;
+            f[j] -= force;
+            t[j] += nxf;
+          } else {
+            spring[p] = {batch.ux[k], 0.0, batch.uz[k]};
+            f[i].x += batch.fx[k];
+            f[i].z += batch.fz[k];
+            t[i].y += batch.nxf[k];
+            f[j].x -= batch.fx[k];
+            f[j].z -= batch.fz[k];
+            t[j].y += batch.nxf[k];
+          }
+          my_worst_overlap = std::max(my_worst_overlap, batch.overlap[k] / std::min(d[i], d[j]));
+        }
       }
+      if (visit.signal) done[b].set(evaluation);
     }
 #pragma omp critical(pileflow_worst_overlap)
     worst_overlap = std::max(worst_overlap, my_worst_overlap);

@@ -3,15 +3,18 @@
 // A step reads as stages: kick-drift -> floor -> neighbours (when needed) -> contacts and
 // forces -> kick. Deterministic for any thread count: grains are sorted into slabs of
 // cells (see ContactList::block_begin); a pair only joins grains of one slab or of two
-// neighbouring ones, so the even slabs and then the odd slabs can each be swept in
-// parallel, every pair adding its force to both grains at once, and every grain receives
-// its contributions in the same order whatever the number of threads.
+// neighbouring ones, so threads can sweep runs of slabs in parallel, every pair adding its
+// force to both grains at once, and every grain receives its contributions in the same
+// order whatever the number of threads (each odd slab after its even neighbours,
+// block_sweep.h).
+#include <atomic>
 #include <cstdint>
 #include <limits>
 #include <utility>
 #include <string>
 #include <vector>
 
+#include "core/dem/block_sweep.h"
 #include "core/dem/contact_law.h"
 #include "core/dem/floor.h"
 #include "core/dem/grains.h"
@@ -178,6 +181,18 @@ class World {
   Vec3 post_force(std::size_t i) const;
   void list_images();
 
+  // A flag per block for the force stage's hand-off between neighbouring threads: it
+  // holds the number of the force evaluation whose pairs in that block are done. One
+  // cache line each; a copy starts unset.
+  struct BlockFlag {
+    alignas(64) std::atomic<std::uint64_t> evaluation{0};
+    BlockFlag() = default;
+    BlockFlag(const BlockFlag&) {}
+    BlockFlag& operator=(const BlockFlag&) { return *this; }
+    void set(std::uint64_t n) { evaluation.store(n, std::memory_order_release); }
+    void wait_for(std::uint64_t n) const;
+  };
+
   // The rotation by +sector_angle (the identity without a sector).
   SectorRotation rotation() const { return SectorRotation::by(config_.sector_angle); }
 
@@ -198,6 +213,9 @@ class World {
   bool closing_pending_ = false;  // the last step's torques and closing half kick are not done
   bool rebuild_requested_ = true;
   double max_free_displacement_ = 0.0;
+  std::vector<BlockFlag> block_done_;
+  std::vector<std::vector<BlockVisit>> sweep_orders_;  // each thread's, in the force stage
+  std::uint64_t force_evaluations_ = 0;
 };
 
 }  // namespace pileflow::dem

@@ -95,15 +95,19 @@ bool same_bits(const Array<Vec3>& a, const Array<Vec3>& b) {
   return a.size() == b.size() && std::memcmp(a.data(), b.data(), a.size() * sizeof(Vec3)) == 0;
 }
 
-TEST_P(History, PileStateIsIdenticalForOneAndTwoThreadsAndAfterRestart) {
+TEST_P(History, PileStateIsIdenticalForOneTwoAndThreeThreadsAndAfterRestart) {
   const int dim = GetParam();
   const auto build = [&](int threads) { return vibrating_pile(dim, threads); };
   World one = build(1);
   World two = build(2);
+  // Three threads: more than two cores, and runs that start at odd blocks.
+  World three = build(3);
   EXPECT_EQ(one.state_hash(), two.state_hash());
   one.advance_to(5.0);
   two.advance_to(5.0);
+  three.advance_to(5.0);
   EXPECT_EQ(one.state_hash(), two.state_hash());
+  EXPECT_EQ(one.state_hash(), three.state_hash());
   World restarted = deserialize_world(serialize_world(one), 2);
   restarted.set_parallel_minimum(0);
   one.advance_to(10.0);
