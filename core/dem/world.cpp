@@ -342,7 +342,7 @@ void World::advance_steps(std::uint64_t n) {
 }
 
 void World::BlockFlag::wait_for(std::uint64_t n) const {
-  // The neighbour's first block is the first thing it does, so this rarely spins; should
+  // The block waited for is among the first its thread does, so this rarely spins; should
   // the threads outnumber the cores, it lets the neighbour run.
   for (unsigned spins = 0; evaluation.load(std::memory_order_acquire) != n; ++spins) {
 #if defined(__x86_64__) || defined(__i386__)
