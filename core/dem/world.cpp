@@ -354,11 +354,11 @@ void World::BlockFlag::wait_for(std::uint64_t n) const {
 
 std::pair<std::size_t, std::size_t> World::thread_blocks(int thread, int team) const {
   const auto& block_begin = contacts_.block_begin;
-  const std::size_t blocks = block_begin.empty() ? 0 : block_begin.size() - 1;
+  const std::size_t blocks = contacts_.blocks();
   const auto start = [&](int k) -> std::size_t {
     if (k <= 0) return 0;
     if (k >= team) return blocks;
-    // The first block whose first pair is at or past the thread's share of the pairs.
+    // The first block whose first pair is at or past k/team of the pairs.
     const std::uint64_t target = static_cast<std::uint64_t>(contacts_.size()) * static_cast<std::uint64_t>(k) /
                                  static_cast<std::uint64_t>(team);
     std::size_t lo = 0, hi = blocks;
@@ -429,7 +429,7 @@ void World::compute_forces_in(const Law& law, double history_dt, Closing closing
 
   // The hand-off between neighbouring threads (see the stage below): block b's flag holds
   // this evaluation's number once its pairs are done.
-  const std::size_t blocks = contacts_.block_begin.empty() ? 0 : contacts_.block_begin.size() - 1;
+  const std::size_t blocks = contacts_.blocks();
   if (block_done_.size() < blocks + 1) block_done_ = std::vector<BlockFlag>(blocks + 1);
   const std::uint64_t evaluation = ++force_evaluations_;
   BlockFlag* done = block_done_.data();

@@ -77,6 +77,7 @@ struct ContactList {
   // Grains [block_begin[b], block_begin[b + 1]) form block b: one slab of cells along x.
   // A pair's second grain lies in its first grain's block or in the next one.
   std::vector<std::uint32_t> block_begin;
+  std::size_t blocks() const { return block_begin.empty() ? 0 : block_begin.size() - 1; }
   std::size_t size() const { return first.size(); }
 };
 
