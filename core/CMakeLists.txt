@@ -44,7 +44,9 @@ add_custom_target(pileflow_build_info COMMAND ${pileflow_build_info_command} BYP
                   COMMENT "Reading the source revision for provenance" VERBATIM)
 
 add_library(pileflow_core STATIC ${PILEFLOW_CORE_SOURCES} ${pileflow_build_info})
-add_dependencies(pileflow_core pileflow_build_info)
+# The object list on the link line below is not a build dependency by itself: without
+# this, building one program alone (a benchmark, say) in a fresh build folder fails.
+add_dependencies(pileflow_core pileflow_build_info pileflow_cpu_check)
 target_include_directories(pileflow_core PUBLIC ${CMAKE_SOURCE_DIR})
 target_link_libraries(pileflow_core
   PUBLIC pileflow_proto Eigen3::Eigen nlohmann_json::nlohmann_json OpenMP::OpenMP_CXX Threads::Threads
