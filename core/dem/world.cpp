@@ -142,7 +142,9 @@ template <int Dimension>
 
 }  // namespace
 
-void World::kick_drift_and_measure(double half_dt, double t) {
+template <int Dimension, bool Closing, bool Post>
+void World::kick_drift_grains(std::size_t begin, std::size_t end, double half_dt, double z_b, double v_b,
+                              double& max_d2, bool& finite) {
   Vec3* x = grains_.position.data();
   Vec3* v = grains_.velocity.data();
   Vec3* w = grains_.spin.data();
@@ -154,12 +156,57 @@ void World::kick_drift_and_measure(double half_dt, double t) {
   const double* floor_base_z = grains_.floor_base_z.data();
   const double* diameter = grains_.diameter.data();
   const GrainKind* kind = grains_.kind.data();
-  const bool post = config_.post_radius > 0.0;
-  const bool planar = config_.dimension == 2;
+  const double dt = config_.dt;
+  double worst = max_d2;
+  bool all_finite = finite;
+  for (std::size_t i = begin; i < end; ++i) {
+    if (inv_m[i] == 0.0) {
+      // A floor grain: zero inverse mass and inertia, its motion prescribed (SPEC §5);
+      // a free grain's image: placed from its owner after this pass.
+      f[i] = {};
+      torque[i] = {};
+      if (kind[i] == GrainKind::image) continue;
+      x[i].z = floor_base_z[i] + z_b;
+      v[i] = {0.0, 0.0, v_b};
+      continue;
+    }
+    double d2, v2;
+    const double kick_v = half_dt * inv_m[i], kick_w = half_dt * inv_i[i];
+    if constexpr (Closing) close_step<Dimension>(v[i], w[i], f[i], torque[i], diameter[i], true, kick_v, kick_w);
+    half_kick<Dimension>(v[i], w[i], f[i], torque[i], kick_v, kick_w);
+    if constexpr (Dimension == 2) {
+      // In the plane the y components of x and v stay zero (as in half_kick).
+      x[i].x += dt * v[i].x;
+      x[i].z += dt * v[i].z;
+      const double mx = x[i].x - ref[i].x, mz = x[i].z - ref[i].z;
+      d2 = mx * mx + mz * mz;
+      v2 = v[i].x * v[i].x + v[i].z * v[i].z;
+    } else {
+      x[i] += dt * v[i];
+      const Vec3 moved = x[i] - ref[i];
+      d2 = dot(moved, moved);
+      v2 = dot(v[i], v[i]);
+    }
+    // The forces of the new positions start from the weight; the contacts add to it.
+    f[i] = weight(inv_m[i]);
+    torque[i] = {};
+    if constexpr (Post) {
+      if (near_post(i)) f[i] += post_force(i);
+    }
+    // Without a branch per grain: a blow-up is rare, and check_finite names the grain.
+    all_finite = all_finite & std::isfinite(d2) & std::isfinite(v2);
+    worst = std::max(worst, d2);
+  }
+  max_d2 = worst;
+  finite = all_finite;
+}
+
+void World::kick_drift_and_measure(double half_dt, double t) {
   // The previous step's closing half kick, by the same half step, in this pass.
   const bool closing = closing_pending_;
   closing_pending_ = false;
-  const double dt = config_.dt;
+  const bool post = config_.post_radius > 0.0;
+  const bool planar = config_.dimension == 2;
   const double z_b = config_.floor.height(t);
   const double v_b = config_.floor.velocity(t);
   double max_d2 = 0.0;
@@ -169,42 +216,20 @@ void World::kick_drift_and_measure(double half_dt, double t) {
   {
     // The grains of this thread's blocks (as in the force stage, so each stays in its cache).
     const auto range = thread_grains(omp_get_thread_num(), omp_get_num_threads());
-    for (std::size_t i = range.first; i < range.second; ++i) {
-      if (inv_m[i] == 0.0) {
-        // A floor grain: zero inverse mass and inertia, its motion prescribed (SPEC §5);
-        // a free grain's image: placed from its owner after this loop.
-        f[i] = {};
-        torque[i] = {};
-        if (kind[i] == GrainKind::image) continue;
-        x[i].z = floor_base_z[i] + z_b;
-        v[i] = {0.0, 0.0, v_b};
-        continue;
-      }
-      double d2, v2;
-      const double kick_v = half_dt * inv_m[i], kick_w = half_dt * inv_i[i];
-      if (planar) {
-        if (closing) close_step<2>(v[i], w[i], f[i], torque[i], diameter[i], true, kick_v, kick_w);
-        // In the plane the y components of x and v stay zero (as in half_kick).
-        half_kick<2>(v[i], w[i], f[i], torque[i], kick_v, kick_w);
-        x[i].x += dt * v[i].x;
-        x[i].z += dt * v[i].z;
-        const double mx = x[i].x - ref[i].x, mz = x[i].z - ref[i].z;
-        d2 = mx * mx + mz * mz;
-        v2 = v[i].x * v[i].x + v[i].z * v[i].z;
+    // One loop for each case, compiled without the tests that do not vary from grain to grain.
+    const auto pass = [&]<int Dimension, bool Closing>() {
+      if (post) {
+        kick_drift_grains<Dimension, Closing, true>(range.first, range.second, half_dt, z_b, v_b, max_d2, finite);
       } else {
-        if (closing) close_step<3>(v[i], w[i], f[i], torque[i], diameter[i], true, kick_v, kick_w);
-        half_kick<3>(v[i], w[i], f[i], torque[i], kick_v, kick_w);
-        x[i] += dt * v[i];
-        const Vec3 moved = x[i] - ref[i];
-        d2 = dot(moved, moved);
-        v2 = dot(v[i], v[i]);
+        kick_drift_grains<Dimension, Closing, false>(range.first, range.second, half_dt, z_b, v_b, max_d2, finite);
       }
-      // The forces of the new positions start from the weight; the contacts add to it.
-      f[i] = weight(inv_m[i]);
-      torque[i] = {};
-      if (post && near_post(i)) f[i] += post_force(i);
-      finite = finite && std::isfinite(d2) && std::isfinite(v2);
-      max_d2 = std::max(max_d2, d2);
+    };
+    if (planar) {
+      if (closing) pass.template operator()<2, true>();
+      else pass.template operator()<2, false>();
+    } else {
+      if (closing) pass.template operator()<3, true>();
+      else pass.template operator()<3, false>();
     }
   }
   if (!finite) check_finite();

@@ -150,6 +150,11 @@ class World {
   // kick), then the half kick, drift, the floor placed at time t, the forces reset to the
   // weights, and the largest free displacement since the last rebuild.
   void kick_drift_and_measure(double half_dt, double t);
+  // Its pass over grains [begin, end), compiled for each space, with or without the pending
+  // closing kick and the post; max_d2 and finite are this thread's running values.
+  template <int Dimension, bool Closing, bool Post>
+  void kick_drift_grains(std::size_t begin, std::size_t end, double half_dt, double z_b, double v_b, double& max_d2,
+                         bool& finite);
   void place_floor(double t);
   void rebuild_neighbours();
   // What the force stage does after adding the contact forces to the forces in place
