@@ -222,7 +222,11 @@ void World::rebuild_neighbours() {
     const std::size_t end = n * static_cast<std::size_t>(c + 1) / static_cast<std::size_t>(chunks);
     // Filled here and moved in at the end: the vectors of chunk_first sit side by side,
     // and a push_back to them from two threads would write one cache line for every pair.
+    // Every grain examined is written and only a close one advances the count (no branch
+    // per grain examined: about a third of them are listed, which a branch mispredicts),
+    // so there is room for a whole range of them before it is searched.
     std::vector<std::uint32_t> out_first, out_second;
+    std::size_t listed = 0;
     for (std::size_t i = begin; i < end; ++i) {
       const std::int64_t cx = cell_coord(x[i].x, lo.x, nx);
       const std::int64_t cy = planar ? 0 : cell_coord(x[i].y, lo.y, ny);
@@ -235,19 +239,27 @@ void World::rebuild_neighbours() {
           const std::uint32_t from = std::max<std::uint32_t>(cell_start[cell_index(kx, ky, z_lo)],
                                                              static_cast<std::uint32_t>(i + 1));
           const std::uint32_t to = cell_start[cell_index(kx, ky, z_hi) + 1];
+          if (from >= to) continue;
+          if (listed + (to - from) > out_first.size()) {
+            const std::size_t room = std::max<std::size_t>(2 * out_first.size(), listed + (to - from) + 1024);
+            out_first.resize(room);
+            out_second.resize(room);
+          }
+          std::uint32_t* list_first = out_first.data();
+          std::uint32_t* list_second = out_second.data();
           for (std::uint32_t j = from; j < to; ++j) {
-            if (!may_pair(kind_i, kind[j])) continue;
             const bool floor_j = follows_floor(kind[j]);
             const Vec3 r = x[i] - x[j];
             const double reach = 0.5 * (d[i] + d[j]) + (floor_i || floor_j ? floor_skin : skin);
-            if (dot(r, r) < reach * reach) {
-              out_first.push_back(static_cast<std::uint32_t>(i));
-              out_second.push_back(j);
-            }
+            list_first[listed] = static_cast<std::uint32_t>(i);
+            list_second[listed] = j;
+            listed += (dot(r, r) < reach * reach) & may_pair(kind_i, kind[j]);
           }
         }
       }
     }
+    out_first.resize(listed);
+    out_second.resize(listed);
     chunk_first[c] = std::move(out_first);
     chunk_second[c] = std::move(out_second);
   }
