@@ -18,7 +18,9 @@
 
 namespace pileflow::dem {
 
-inline constexpr std::uint32_t kContactBatch = 32;
+// Candidates per batch: enough that the touching ones fill several vectors, whose square
+// roots and divisions then overlap (bench/RESULTS.md: 32 was 5-7 % slower, 256 no faster).
+inline constexpr std::uint32_t kContactBatch = 128;
 static_assert(kContactBatch % Lanes::size() == 0, "a batch is a whole number of SIMD vectors");
 
 // The tangential spring after this step's increment, projection and Coulomb cap, from its

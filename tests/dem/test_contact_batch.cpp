@@ -51,7 +51,7 @@ std::array<double, Law::kPairConstants> random_pair(const Law& law, Rng& rng) {
   return pair;
 }
 
-// Every lane of planar batches of 1..32 pairs against contact_force on one pair; returns
+// Every lane of planar batches of 1..kContactBatch pairs against contact_force on one pair; returns
 // how many lanes slid (their spring ends at the cap length mu |F_n| / k_t).
 template <class Law>
 std::size_t check_planar_lanes(const Law& law, std::uint64_t seed) {
@@ -90,7 +90,7 @@ std::size_t check_planar_lanes(const Law& law, std::uint64_t seed) {
   return sliding;
 }
 
-// Every lane of spatial batches of 1..32 pairs against contact_force on one pair (a batch
+// Every lane of spatial batches of 1..kContactBatch pairs against contact_force on one pair (a batch
 // of one takes the one-pair code itself; from two pairs on the lanes are SIMD vectors).
 template <class Law>
 void check_spatial_lanes(const Law& law, std::uint64_t seed) {
