@@ -171,14 +171,6 @@ std::array<Lanes, N> load_columns(const std::array<BatchColumn, N>& columns, std
   return out;
 }
 
-// The pair constants of the batch's first pair.
-template <std::size_t N>
-std::array<double, N> first_lane(const std::array<BatchColumn, N>& columns) {
-  std::array<double, N> out;
-  for (std::size_t c = 0; c < N; ++c) out[c] = columns[c][0];
-  return out;
-}
-
 template <int Dimension, class Law>
 struct ContactBatch;
 
@@ -216,19 +208,6 @@ struct ContactBatch<3, Law> {
   BatchColumn fx, fy, fz, tx, ty, tz, overlap;
 
   void evaluate(std::uint32_t count, const Law& law, double dt) {
-    if (count == 1) {
-      // In a loose 3D pile a chunk of candidates often holds one touching pair: it goes
-      // through the one-pair code, the same bits without padding a vector (and without
-      // loading whole vectors of columns just written a double at a time).
-      SpatialContact<double, Law> c{rx[0], ry[0], rz[0], dist2[0], reach[0], vx[0], vy[0], vz[0], lx[0], ly[0],
-                                    lz[0], ux[0], uy[0], uz[0], first_lane(pair), 0, 0, 0, 0, 0, 0, 0};
-      c.evaluate(law, dt);
-      ux[0] = c.ux, uy[0] = c.uy, uz[0] = c.uz;
-      fx[0] = c.fx, fy[0] = c.fy, fz[0] = c.fz;
-      tx[0] = c.tx, ty[0] = c.ty, tz[0] = c.tz;
-      overlap[0] = c.overlap;
-      return;
-    }
     const auto end = (count + Lanes::size() - 1) / Lanes::size() * Lanes::size();
     for (std::uint32_t k = count; k < end; ++k) {
       rx[k] = 1.0, ry[k] = rz[k] = 0.0, dist2[k] = 1.0, reach[k] = 0.0;

@@ -90,8 +90,7 @@ std::size_t check_planar_lanes(const Law& law, std::uint64_t seed) {
   return sliding;
 }
 
-// Every lane of spatial batches of 1..kContactBatch pairs against contact_force on one pair (a batch
-// of one takes the one-pair code itself; from two pairs on the lanes are SIMD vectors).
+// Every lane of spatial batches of 1..kContactBatch pairs against contact_force on one pair.
 template <class Law>
 void check_spatial_lanes(const Law& law, std::uint64_t seed) {
   const double dt = 1e-3;
