@@ -253,7 +253,8 @@ void World::rebuild_neighbours() {
             const double reach = 0.5 * (d[i] + d[j]) + (floor_i || floor_j ? floor_skin : skin);
             list_first[listed] = static_cast<std::uint32_t>(i);
             list_second[listed] = j;
-            listed += (dot(r, r) < reach * reach) & may_pair(kind_i, kind[j]);
+            listed += static_cast<std::size_t>(dot(r, r) < reach * reach) &
+                      static_cast<std::size_t>(may_pair(kind_i, kind[j]));
           }
         }
       }

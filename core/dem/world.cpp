@@ -158,7 +158,7 @@ void World::kick_drift_grains(std::size_t begin, std::size_t end, double half_dt
   const GrainKind* kind = grains_.kind.data();
   const double dt = config_.dt;
   double worst = max_d2;
-  bool all_finite = finite;
+  unsigned all_finite = finite ? 1U : 0U;
   for (std::size_t i = begin; i < end; ++i) {
     if (inv_m[i] == 0.0) {
       // A floor grain: zero inverse mass and inertia, its motion prescribed (SPEC §5);
@@ -194,11 +194,11 @@ void World::kick_drift_grains(std::size_t begin, std::size_t end, double half_dt
       if (near_post(i)) f[i] += post_force(i);
     }
     // Without a branch per grain: a blow-up is rare, and check_finite names the grain.
-    all_finite = all_finite & std::isfinite(d2) & std::isfinite(v2);
+    all_finite &= static_cast<unsigned>(std::isfinite(d2)) & static_cast<unsigned>(std::isfinite(v2));
     worst = std::max(worst, d2);
   }
   max_d2 = worst;
-  finite = all_finite;
+  finite = all_finite != 0U;
 }
 
 void World::kick_drift_and_measure(double half_dt, double t) {
