@@ -14,10 +14,19 @@
 namespace pileflow::dem {
 namespace {
 
+// A touching pair's spring, by grain id (a sector: see below).
 struct HistoryEntry {
   std::uint64_t low, high;  // grain ids, low < high
   Vec3 spring;              // oriented as (low - high)
 };
+
+// A touching pair's spring, by the grains' indices before the rebuild (no sector).
+struct CarriedSpring {
+  std::uint32_t first, second;
+  Vec3 spring;  // oriented as (first - second)
+};
+
+constexpr std::uint32_t kRemoved = ~std::uint32_t{0};
 
 
 }  // namespace
@@ -42,31 +51,45 @@ void World::rebuild_neighbours() {
     }
   }
 
-  // Contact histories in id form, before indices change, grouped by their low id
-  // (counting sort; within a group in list order): the ones whose low id is a are
+  // The touching pairs' springs, before indices change. Without a sector, by the grains'
+  // old indices: each is found again in the new list through the grains' new indices.
+  // Every pair is written and only a touching one advances the count (no branch per pair:
+  // about a third touch, which a branch mispredicts).
+  std::vector<CarriedSpring> carried;
+  if (!sector) {
+    std::size_t touching = 0;
+    for (std::size_t p = 0; p < contacts_.size(); ++p) touching += contacts_.touching[p];
+    carried.resize(touching + 1);
+    std::size_t k = 0;
+    for (std::size_t p = 0; p < contacts_.size(); ++p) {
+      carried[k] = CarriedSpring{contacts_.first[p], contacts_.second[p], contacts_.spring[p]};
+      k += contacts_.touching[p];
+    }
+    carried.resize(touching);
+  }
+  // In a sector, by grain id, since the images are made anew: grouped by their low id
+  // (counting sort; within a group in list order), the ones whose low id is a are
   // [history_begin[a], history_begin[a + 1]), a few at most. An image has its owner's id;
-  // in a sector each spring is kept in the frame of its low-id grain's real position
-  // (turned back when that grain was the image in the pair), and turned with that grain
-  // when it comes back through a face.
-  std::vector<std::uint32_t> history_begin(next_id_ + 2, 0);
-  for (std::size_t p = 0; p < contacts_.size(); ++p) {
+  // each spring is kept in the frame of its low-id grain's real position (turned back
+  // when that grain was the image in the pair), and turned with that grain when it comes
+  // back through a face.
+  std::vector<std::uint32_t> history_begin(sector ? next_id_ + 2 : 0, 0);
+  for (std::size_t p = 0; sector && p < contacts_.size(); ++p) {
     if (!contacts_.touching[p]) continue;
     const std::uint64_t a = grains_.id[contacts_.first[p]], b = grains_.id[contacts_.second[p]];
     ++history_begin[std::min(a, b) + 2];
   }
   for (std::size_t k = 0; k + 2 < history_begin.size(); ++k) history_begin[k + 2] += history_begin[k + 1];
-  std::vector<HistoryEntry> history(history_begin.back());
-  for (std::size_t p = 0; p < contacts_.size(); ++p) {
+  std::vector<HistoryEntry> history(sector ? history_begin.back() : 0);
+  for (std::size_t p = 0; sector && p < contacts_.size(); ++p) {
     if (!contacts_.touching[p]) continue;
     const std::uint32_t i = contacts_.first[p], j = contacts_.second[p];
     const std::uint64_t a = grains_.id[i], b = grains_.id[j];
     Vec3 u = a < b ? contacts_.spring[p] : -contacts_.spring[p];
-    if (sector) {
-      if (is_image(grains_.kind[a < b ? i : j])) u = turn_back(u);
-      const std::int8_t wrap = wrap_of_id[std::min(a, b)];
-      if (wrap > 0) u = turn(u);
-      else if (wrap < 0) u = turn_back(u);
-    }
+    if (is_image(grains_.kind[a < b ? i : j])) u = turn_back(u);
+    const std::int8_t wrap = wrap_of_id[std::min(a, b)];
+    if (wrap > 0) u = turn(u);
+    else if (wrap < 0) u = turn_back(u);
     history[history_begin[std::min(a, b) + 1]++] = HistoryEntry{std::min(a, b), std::max(a, b), u};
   }
   // The old list is not needed past this point: free it before the new one is built, so
@@ -196,10 +219,11 @@ void World::rebuild_neighbours() {
   std::vector<std::uint32_t>().swap(grain_cell);
   grains_.reorder(order, parallel(n_grid) ? threads_ : 1);
   const std::size_t n = grains_.size();
+  // Each grain's new index by its old one (kRemoved for a grain removed).
+  std::vector<std::uint32_t> new_index(n_grid, kRemoved);
+  for (std::size_t k = 0; k < n; ++k) new_index[order[k]] = static_cast<std::uint32_t>(k);
   if (sector) {
     // Owners by their new index.
-    std::vector<std::uint32_t> new_index(n_grid, 0);
-    for (std::size_t k = 0; k < n; ++k) new_index[order[k]] = static_cast<std::uint32_t>(k);
     for (std::size_t k = 0; k < n; ++k) grains_.owner[k] = new_index[grains_.owner[k]];
   } else {
     for (std::size_t k = 0; k < n; ++k) grains_.owner[k] = static_cast<std::uint32_t>(k);
@@ -281,7 +305,36 @@ void World::rebuild_neighbours() {
   next.spring.assign(pairs, Vec3{});
   next.touching.assign(pairs, 0);
 
-  // History transfer by id (each new pair on its own).
+  // Each grain's pairs, and the blocks (one slab of cells along x each).
+  next.pair_begin.assign(n + 1, 0);
+  for (std::size_t p = 0; p < pairs; ++p) ++next.pair_begin[next.first[p] + 1];
+  for (std::size_t i = 0; i < n; ++i) next.pair_begin[i + 1] += next.pair_begin[i];
+  next.block_begin.resize(static_cast<std::size_t>(nx) + 1);
+  for (std::int64_t kx = 0; kx < nx; ++kx) next.block_begin[static_cast<std::size_t>(kx)] = cell_start[cell_index(kx, 0, 0)];
+  next.block_begin.back() = static_cast<std::uint32_t>(n);
+
+  // History transfer by index (no sector): each old touching pair of two kept grains is
+  // in the new list (it was within contact distance one drift ago, well inside the skin),
+  // in its lower new index's pairs, a few at most; the spring's sign flips with the pair's
+  // order.
+  const std::size_t carried_count = carried.size();
+#pragma omp parallel for schedule(static) num_threads(threads_) if (parallel(carried_count))
+  for (std::size_t c = 0; c < carried_count; ++c) {
+    const std::uint32_t a = new_index[carried[c].first], b = new_index[carried[c].second];
+    if (a == kRemoved || b == kRemoved) continue;
+    const std::uint32_t low = std::min(a, b), high = std::max(a, b);
+    for (std::uint32_t p = next.pair_begin[low]; p < next.pair_begin[low + 1]; ++p) {
+      if (next.second[p] == high) {
+        next.spring[p] = a < b ? carried[c].spring : -carried[c].spring;
+        next.touching[p] = 1;
+        break;
+      }
+    }
+  }
+  std::vector<CarriedSpring>().swap(carried);
+  std::vector<std::uint32_t>().swap(new_index);
+
+  // History transfer by id (a sector; each new pair on its own).
   if (!history.empty()) {
 #pragma omp parallel for schedule(static) num_threads(threads_) if (parallel(pairs))
     for (std::size_t p = 0; p < pairs; ++p) {
@@ -301,14 +354,6 @@ void World::rebuild_neighbours() {
   }
   std::vector<HistoryEntry>().swap(history);
   std::vector<std::uint32_t>().swap(history_begin);
-
-  // Each grain's pairs, and the blocks (one slab of cells along x each).
-  next.pair_begin.assign(n + 1, 0);
-  for (std::size_t p = 0; p < pairs; ++p) ++next.pair_begin[next.first[p] + 1];
-  for (std::size_t i = 0; i < n; ++i) next.pair_begin[i + 1] += next.pair_begin[i];
-  next.block_begin.resize(static_cast<std::size_t>(nx) + 1);
-  for (std::int64_t kx = 0; kx < nx; ++kx) next.block_begin[static_cast<std::size_t>(kx)] = cell_start[cell_index(kx, 0, 0)];
-  next.block_begin.back() = static_cast<std::uint32_t>(n);
   contacts_ = std::move(next);
   reference_position_ = grains_.position;
 }
