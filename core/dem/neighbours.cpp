@@ -7,6 +7,8 @@
 #include <algorithm>
 #include <cmath>
 #include <omp.h>
+#include <stdexcept>
+#include <string>
 
 #include "core/dem/blowup.h"
 #include "core/dem/world.h"
@@ -302,6 +304,10 @@ void World::rebuild_neighbours() {
     std::vector<std::uint32_t>().swap(chunk_second[c]);
   }
   const std::size_t pairs = next.first.size();
+  // The force loop marks a pair index with bit 31 (World::compute_forces_in).
+  if (pairs >= (std::size_t{1} << 31)) {
+    throw std::length_error(std::to_string(pairs) + " candidate pairs: at most 2^31 - 1 are supported");
+  }
   next.spring.assign(pairs, Vec3{});
   next.touching.assign(pairs, 0);
 
