@@ -172,20 +172,30 @@ void World::kick_drift_grains(std::size_t begin, std::size_t end, double half_dt
     }
     double d2, v2;
     const double kick_v = half_dt * inv_m[i], kick_w = half_dt * inv_i[i];
-    if constexpr (Closing) close_step<Dimension>(v[i], w[i], f[i], torque[i], diameter[i], true, kick_v, kick_w);
-    half_kick<Dimension>(v[i], w[i], f[i], torque[i], kick_v, kick_w);
+    // The grain's state in locals, so that the two kicks are not stored and read back
+    // in between (the arrays might alias, as far as the compiler knows).
+    Vec3 vi = v[i], wi = w[i], ti = torque[i];
+    const Vec3 fi = f[i];
+    if constexpr (Closing) close_step<Dimension>(vi, wi, fi, ti, diameter[i], true, kick_v, kick_w);
+    half_kick<Dimension>(vi, wi, fi, ti, kick_v, kick_w);
     if constexpr (Dimension == 2) {
-      // In the plane the y components of x and v stay zero (as in half_kick).
-      x[i].x += dt * v[i].x;
-      x[i].z += dt * v[i].z;
+      // In the plane the y components of x and v stay zero (as in half_kick), and of the
+      // spin only y is not zero.
+      v[i].x = vi.x;
+      v[i].z = vi.z;
+      w[i].y = wi.y;
+      x[i].x += dt * vi.x;
+      x[i].z += dt * vi.z;
       const double mx = x[i].x - ref[i].x, mz = x[i].z - ref[i].z;
       d2 = mx * mx + mz * mz;
-      v2 = v[i].x * v[i].x + v[i].z * v[i].z;
+      v2 = vi.x * vi.x + vi.z * vi.z;
     } else {
-      x[i] += dt * v[i];
+      v[i] = vi;
+      w[i] = wi;
+      x[i] += dt * vi;
       const Vec3 moved = x[i] - ref[i];
       d2 = dot(moved, moved);
-      v2 = dot(v[i], v[i]);
+      v2 = dot(vi, vi);
     }
     // The forces of the new positions start from the weight; the contacts add to it.
     f[i] = weight(inv_m[i]);
