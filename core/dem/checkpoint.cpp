@@ -19,6 +19,7 @@ constexpr std::uint32_t kMagicFormat1 = 0x31574650;
 }
 
 void WorldCodec::write(const World& w, ByteWriter& out) {
+  w.sync_grains();
   out.put(kMagic);
   out.put(w.config_);  // trivially copyable: ints, doubles and the floor motion
   out.put(w.next_id_);

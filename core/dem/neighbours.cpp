@@ -34,6 +34,7 @@ constexpr std::uint32_t kRemoved = ~std::uint32_t{0};
 }  // namespace
 
 void World::rebuild_neighbours() {
+  leave_plane();
   ++rebuilds_;
   rebuild_requested_ = false;
 

@@ -1,8 +1,9 @@
 #pragma once
 // The two spaces the core simulates in, as compile-time policies for the force loop and
-// the contact law (core/dem/contact_batch.h). Grain state is stored as Vec3 in both (2D
-// runs use the x-z plane with y = 0); in the plane the law works on (x, z) and the spin
-// about y only, so a 2D step does no arithmetic on components that are zero.
+// the contact law (core/dem/contact_batch.h). Grain state is kept as Vec3 in both (2D
+// runs use the x-z plane with y = 0); a 2D world steps on a copy in the plane's
+// components (Vector and Spin below; World::PlanarGrains), and the law works on (x, z)
+// and the spin about y only, so a 2D step does no arithmetic on components that are zero.
 #include "core/dem/vec3.h"
 
 namespace pileflow::dem {
@@ -11,6 +12,7 @@ namespace pileflow::dem {
 struct Vec2 {
   double x = 0.0, z = 0.0;
 };
+constexpr Vec2 operator-(const Vec2& a, const Vec2& b) { return {a.x - b.x, a.z - b.z}; }
 constexpr double dot(const Vec2& a, const Vec2& b) { return a.x * b.x + a.z * b.z; }
 
 struct Planar {

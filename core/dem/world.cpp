@@ -26,6 +26,7 @@ World::World(const WorldConfig& config, int threads) : config_(config) {
   if (!(config.post_radius >= 0.0) || !std::isfinite(config.post_radius)) {
     throw std::invalid_argument("post radius " + std::to_string(config.post_radius) + " must be finite and >= 0");
   }
+  if (config.post_radius > 0.0 && config.dimension != 3) throw std::invalid_argument("a post needs a 3D world");
 }
 
 double World::grain_mass(double d) const {
@@ -42,6 +43,7 @@ double World::grain_volume(double d) const {
 
 std::uint64_t World::add_grain(const Vec3& position, const Vec3& velocity, const Vec3& spin,
                                double diameter, GrainKind kind) {
+  leave_plane();
   const std::uint64_t grain_id = next_id_++;
   Vec3 x = position, v = velocity, w = spin;
   if (config_.dimension == 2) {
@@ -76,6 +78,7 @@ void World::set_time(double t) {
 
 void World::prepare() {
   finish_step();
+  leave_plane();
   place_floor(time());
   rebuild_neighbours();
   // The first evaluation gives the forces at the current time; springs do not advance.
@@ -92,6 +95,7 @@ void World::prepare() {
 }
 
 void World::place_floor(double t) {
+  leave_plane();
   const double z_b = config_.floor.height(t);
   const double v_b = config_.floor.velocity(t);
   const std::size_t n = grains_.size();
@@ -105,44 +109,36 @@ void World::place_floor(double t) {
 namespace {
 
 // The half kick v += (dt/2) F/m, w += (dt/2) T/I, given kick_v = (dt/2)/m and kick_w =
-// (dt/2)/I. In the plane only x and z of v and F and y of w and T are not zero, and only
-// they are updated (the same values as the general form, without the arithmetic on zeros).
-template <int Dimension>
+// (dt/2)/I: in space, and in the plane (x and z of v and F, y of w and T).
 [[gnu::always_inline]] inline void half_kick(Vec3& v, Vec3& w, const Vec3& f, const Vec3& t, double kick_v,
                                              double kick_w) {
-  if constexpr (Dimension == 2) {
-    v.x += kick_v * f.x;
-    v.z += kick_v * f.z;
-    w.y += kick_w * t.y;
-  } else {
-    v += kick_v * f;
-    w += kick_w * t;
-  }
+  v += kick_v * f;
+  w += kick_w * t;
+}
+[[gnu::always_inline]] inline void half_kick(Vec2& v, double& w, const Vec2& f, double t, double kick_v,
+                                             double kick_w) {
+  v.x += kick_v * f.x;
+  v.z += kick_v * f.z;
+  w += kick_w * t;
 }
 
 // The torque of a grain of diameter d from its summed n x F_t, T = -(d/2) n x F_t (SPEC
 // §3); in the plane only the y component is not zero.
-template <int Dimension>
-[[gnu::always_inline]] inline void torque_from_sum(Vec3& t, double d) {
-  if constexpr (Dimension == 2) {
-    t.y = (-0.5 * d) * t.y;
-  } else {
-    t = (-0.5 * d) * t;
-  }
-}
+[[gnu::always_inline]] inline void torque_from_sum(Vec3& t, double d) { t = (-0.5 * d) * t; }
+[[gnu::always_inline]] inline void torque_from_sum(double& t, double d) { t = (-0.5 * d) * t; }
 
 // The end of a step for a grain: its torque from the summed n x F_t, then (a movable
 // grain, kick given) the closing half kick.
-template <int Dimension>
-[[gnu::always_inline]] inline void close_step(Vec3& v, Vec3& w, const Vec3& f, Vec3& t, double d, bool kick,
+template <class Vector, class Spin>
+[[gnu::always_inline]] inline void close_step(Vector& v, Spin& w, const Vector& f, Spin& t, double d, bool kick,
                                               double kick_v, double kick_w) {
-  torque_from_sum<Dimension>(t, d);
-  if (kick) half_kick<Dimension>(v, w, f, t, kick_v, kick_w);
+  torque_from_sum(t, d);
+  if (kick) half_kick(v, w, f, t, kick_v, kick_w);
 }
 
 }  // namespace
 
-template <int Dimension, bool Closing, bool Post>
+template <bool Closing, bool Post>
 void World::kick_drift_grains(std::size_t begin, std::size_t end, double half_dt, double z_b, double v_b,
                               double& max_d2, bool& finite) {
   Vec3* x = grains_.position.data();
@@ -170,33 +166,19 @@ void World::kick_drift_grains(std::size_t begin, std::size_t end, double half_dt
       v[i] = {0.0, 0.0, v_b};
       continue;
     }
-    double d2, v2;
     const double kick_v = half_dt * inv_m[i], kick_w = half_dt * inv_i[i];
     // The grain's state in locals, so that the two kicks are not stored and read back
     // in between (the arrays might alias, as far as the compiler knows).
     Vec3 vi = v[i], wi = w[i], ti = torque[i];
     const Vec3 fi = f[i];
-    if constexpr (Closing) close_step<Dimension>(vi, wi, fi, ti, diameter[i], true, kick_v, kick_w);
-    half_kick<Dimension>(vi, wi, fi, ti, kick_v, kick_w);
-    if constexpr (Dimension == 2) {
-      // In the plane the y components of x and v stay zero (as in half_kick), and of the
-      // spin only y is not zero.
-      v[i].x = vi.x;
-      v[i].z = vi.z;
-      w[i].y = wi.y;
-      x[i].x += dt * vi.x;
-      x[i].z += dt * vi.z;
-      const double mx = x[i].x - ref[i].x, mz = x[i].z - ref[i].z;
-      d2 = mx * mx + mz * mz;
-      v2 = vi.x * vi.x + vi.z * vi.z;
-    } else {
-      v[i] = vi;
-      w[i] = wi;
-      x[i] += dt * vi;
-      const Vec3 moved = x[i] - ref[i];
-      d2 = dot(moved, moved);
-      v2 = dot(vi, vi);
-    }
+    if constexpr (Closing) close_step(vi, wi, fi, ti, diameter[i], true, kick_v, kick_w);
+    half_kick(vi, wi, fi, ti, kick_v, kick_w);
+    v[i] = vi;
+    w[i] = wi;
+    x[i] += dt * vi;
+    const Vec3 moved = x[i] - ref[i];
+    const double d2 = dot(moved, moved);
+    const double v2 = dot(vi, vi);
     // The forces of the new positions start from the weight; the contacts add to it.
     f[i] = weight(inv_m[i]);
     torque[i] = {};
@@ -211,12 +193,100 @@ void World::kick_drift_grains(std::size_t begin, std::size_t end, double half_dt
   finite = all_finite != 0U;
 }
 
+template <bool Closing>
+void World::kick_drift_plane(std::size_t begin, std::size_t end, double half_dt, double z_b, double v_b,
+                             double& max_d2, bool& finite) {
+  Vec2* x = plane_.position.data();
+  Vec2* v = plane_.velocity.data();
+  double* w = plane_.spin.data();
+  Vec2* f = plane_.force.data();
+  double* torque = plane_.torque.data();
+  const Vec2* ref = plane_.reference.data();
+  const double* inv_m = grains_.inverse_mass.data();
+  const double* inv_i = grains_.inverse_inertia.data();
+  const double* floor_base_z = grains_.floor_base_z.data();
+  const double* diameter = grains_.diameter.data();
+  const double dt = config_.dt;
+  double worst = max_d2;
+  unsigned all_finite = finite ? 1U : 0U;
+  for (std::size_t i = begin; i < end; ++i) {
+    if (inv_m[i] == 0.0) {
+      // A floor grain (there are no images in the plane).
+      f[i] = {};
+      torque[i] = 0.0;
+      x[i].z = floor_base_z[i] + z_b;
+      v[i] = {0.0, v_b};
+      continue;
+    }
+    const double kick_v = half_dt * inv_m[i], kick_w = half_dt * inv_i[i];
+    Vec2 vi = v[i];
+    double wi = w[i], ti = torque[i];
+    const Vec2 fi = f[i];
+    if constexpr (Closing) close_step(vi, wi, fi, ti, diameter[i], true, kick_v, kick_w);
+    half_kick(vi, wi, fi, ti, kick_v, kick_w);
+    v[i] = vi;
+    w[i] = wi;
+    x[i].x += dt * vi.x;
+    x[i].z += dt * vi.z;
+    const Vec2 moved = x[i] - ref[i];
+    const double d2 = dot(moved, moved);
+    const double v2 = dot(vi, vi);
+    f[i] = {0.0, weight(inv_m[i]).z};
+    torque[i] = 0.0;
+    all_finite &= static_cast<unsigned>(std::isfinite(d2)) & static_cast<unsigned>(std::isfinite(v2));
+    worst = std::max(worst, d2);
+  }
+  max_d2 = worst;
+  finite = all_finite != 0U;
+}
+
+void World::enter_plane() {
+  if (plane_current_ || config_.dimension != 2) return;
+  const std::size_t n = grains_.size();
+  plane_.position.resize(n);
+  plane_.velocity.resize(n);
+  plane_.force.resize(n);
+  plane_.reference.resize(n);
+  plane_.spin.resize(n);
+  plane_.torque.resize(n);
+  const bool have_reference = reference_position_.size() == n;
+  const Vec3* ref = have_reference ? reference_position_.data() : grains_.position.data();
+#pragma omp parallel for schedule(static) num_threads(threads_) if (parallel(n))
+  for (std::size_t i = 0; i < n; ++i) {
+    plane_.position[i] = {grains_.position[i].x, grains_.position[i].z};
+    plane_.velocity[i] = {grains_.velocity[i].x, grains_.velocity[i].z};
+    plane_.force[i] = {grains_.force[i].x, grains_.force[i].z};
+    plane_.reference[i] = {ref[i].x, ref[i].z};
+    plane_.spin[i] = grains_.spin[i].y;
+    plane_.torque[i] = grains_.torque[i].y;
+  }
+  plane_current_ = true;
+}
+
+void World::leave_plane() {
+  if (!plane_current_) return;
+  const std::size_t n = grains_.size();
+#pragma omp parallel for schedule(static) num_threads(threads_) if (parallel(n))
+  for (std::size_t i = 0; i < n; ++i) {
+    grains_.position[i].x = plane_.position[i].x;
+    grains_.position[i].z = plane_.position[i].z;
+    grains_.velocity[i].x = plane_.velocity[i].x;
+    grains_.velocity[i].z = plane_.velocity[i].z;
+    grains_.force[i].x = plane_.force[i].x;
+    grains_.force[i].z = plane_.force[i].z;
+    grains_.spin[i].y = plane_.spin[i];
+    grains_.torque[i].y = plane_.torque[i];
+  }
+  plane_current_ = false;
+}
+
 void World::kick_drift_and_measure(double half_dt, double t) {
   // The previous step's closing half kick, by the same half step, in this pass.
   const bool closing = closing_pending_;
   closing_pending_ = false;
   const bool post = config_.post_radius > 0.0;
   const bool planar = config_.dimension == 2;
+  enter_plane();
   const double z_b = config_.floor.height(t);
   const double v_b = config_.floor.velocity(t);
   double max_d2 = 0.0;
@@ -227,20 +297,17 @@ void World::kick_drift_and_measure(double half_dt, double t) {
     // The grains of this thread's blocks (as in the force stage, so each stays in its cache).
     const auto range = thread_grains(omp_get_thread_num(), omp_get_num_threads());
     // One loop for each case, compiled without the tests that do not vary from grain to grain.
-    const auto pass = [&]<int Dimension, bool Closing>() {
-      if (post) {
-        kick_drift_grains<Dimension, Closing, true>(range.first, range.second, half_dt, z_b, v_b, max_d2, finite);
+    const auto pass = [&]<bool Closing>() {
+      if (planar) {
+        kick_drift_plane<Closing>(range.first, range.second, half_dt, z_b, v_b, max_d2, finite);
+      } else if (post) {
+        kick_drift_grains<Closing, true>(range.first, range.second, half_dt, z_b, v_b, max_d2, finite);
       } else {
-        kick_drift_grains<Dimension, Closing, false>(range.first, range.second, half_dt, z_b, v_b, max_d2, finite);
+        kick_drift_grains<Closing, false>(range.first, range.second, half_dt, z_b, v_b, max_d2, finite);
       }
     };
-    if (planar) {
-      if (closing) pass.template operator()<2, true>();
-      else pass.template operator()<2, false>();
-    } else {
-      if (closing) pass.template operator()<3, true>();
-      else pass.template operator()<3, false>();
-    }
+    if (closing) pass.template operator()<true>();
+    else pass.template operator()<false>();
   }
   if (!finite) check_finite();
   max_free_displacement_ = std::sqrt(max_d2);
@@ -282,7 +349,7 @@ void World::fold_images(bool then_kick) {
 #pragma omp parallel for schedule(static) num_threads(threads_) if (parallel(n))
   for (std::size_t i = 0; i < n; ++i) {
     if (inv_m[i] == 0.0) continue;
-    half_kick<3>(v[i], w[i], f[i], t[i], half_dt * inv_m[i], half_dt * inv_i[i]);  // sectors are 3D
+    half_kick(v[i], w[i], f[i], t[i], half_dt * inv_m[i], half_dt * inv_i[i]);  // sectors are 3D
   }
 }
 
@@ -340,24 +407,22 @@ void World::step_leaving_closing_kick() {
 void World::finish_step() {
   if (!closing_pending_) return;
   closing_pending_ = false;
-  Vec3* v = grains_.velocity.data();
-  Vec3* w = grains_.spin.data();
-  const Vec3* f = grains_.force.data();
-  Vec3* t = grains_.torque.data();
   const double* d = grains_.diameter.data();
   const double* inv_m = grains_.inverse_mass.data();
   const double* inv_i = grains_.inverse_inertia.data();
   const double half_dt = 0.5 * config_.dt;
-  const bool planar = config_.dimension == 2;
   const std::size_t n = grains_.size();
+  const auto close_all = [&](auto* v, auto* w, const auto* f, auto* t) {
 #pragma omp parallel for schedule(static) num_threads(threads_) if (parallel(n))
-  for (std::size_t i = 0; i < n; ++i) {
-    const bool movable = inv_m[i] != 0.0;
-    if (planar) {
-      close_step<2>(v[i], w[i], f[i], t[i], d[i], movable, half_dt * inv_m[i], half_dt * inv_i[i]);
-    } else {
-      close_step<3>(v[i], w[i], f[i], t[i], d[i], movable, half_dt * inv_m[i], half_dt * inv_i[i]);
+    for (std::size_t i = 0; i < n; ++i) {
+      close_step(v[i], w[i], f[i], t[i], d[i], inv_m[i] != 0.0, half_dt * inv_m[i], half_dt * inv_i[i]);
     }
+  };
+  if (config_.dimension == 2) {
+    enter_plane();
+    close_all(plane_.velocity.data(), plane_.spin.data(), plane_.force.data(), plane_.torque.data());
+  } else {
+    close_all(grains_.velocity.data(), grains_.spin.data(), grains_.force.data(), grains_.torque.data());
   }
 }
 
@@ -419,6 +484,7 @@ std::pair<std::size_t, std::size_t> World::thread_grains(int thread, int team) c
 }
 
 void World::compute_forces(double history_dt, Closing closing) {
+  enter_plane();  // in 2D
   // One force loop per space and law, each compiled with the law's arithmetic inline.
   const auto force_loop = [&](Closing then) {
     std::visit(
@@ -443,13 +509,20 @@ void World::compute_forces(double history_dt, Closing closing) {
 template <class S, class Law>
 void World::compute_forces_in(const Law& law, double history_dt, Closing closing) {
   const std::size_t pairs = contacts_.size();
-  const Vec3* x = grains_.position.data();
-  Vec3* v = grains_.velocity.data();
-  Vec3* w = grains_.spin.data();
+  // The plane's copy of the state in 2D (plane_), the grains' own arrays in 3D.
+  using Vector = typename S::Vector;
+  using Spin = typename S::Spin;
+  const auto pick = [](auto& planar, auto& spatial) {
+    if constexpr (S::dimension == 2) return planar.data();
+    else return spatial.data();
+  };
+  const Vector* x = pick(plane_.position, grains_.position);
+  Vector* v = pick(plane_.velocity, grains_.velocity);
+  Vector* f = pick(plane_.force, grains_.force);
+  Spin* w = pick(plane_.spin, grains_.spin);
+  Spin* t = pick(plane_.torque, grains_.torque);  // sums n x F_t over the contacts until the last stage
   const double* d = grains_.diameter.data();
   const double* inv_m = grains_.inverse_mass.data();
-  Vec3* f = grains_.force.data();
-  Vec3* t = grains_.torque.data();  // sums n x F_t over the contacts until the last stage
   const std::uint32_t* first = contacts_.first.data();
   const std::uint32_t* second = contacts_.second.data();
   const std::uint32_t* pair_begin = contacts_.pair_begin.data();
@@ -513,9 +586,9 @@ void World::compute_forces_in(const Law& law, double history_dt, Closing closing
         std::uint32_t touching = 0;
         for (std::uint32_t p = chunk; p < end; ++p) {
           const std::uint32_t i = first[p], j = second[p];
-          const Vec3 r_ij = x[i] - x[j];
+          const Vector r_ij = x[i] - x[j];
           const double contact_distance = 0.5 * (d[i] + d[j]);
-          const double dist2 = S::dimension == 2 ? r_ij.x * r_ij.x + r_ij.z * r_ij.z : dot(r_ij, r_ij);
+          const double dist2 = dot(r_ij, r_ij);
           const std::uint8_t now = dist2 <= contact_distance * contact_distance ? 1U : 0U;
           if constexpr (S::dimension == 3) {
             // The partner's velocity and spin, read below if the pair touches: the
@@ -532,17 +605,17 @@ void World::compute_forces_in(const Law& law, double history_dt, Closing closing
           const std::uint32_t i = first[p], j = second[p];
           // The same operations as the candidate loop's, so the same bits, for the few
           // candidates that touch.
-          const Vec3 r_ij = x[i] - x[j];
+          const Vector r_ij = x[i] - x[j];
           batch.rx[k] = r_ij.x;
           batch.rz[k] = r_ij.z;
           if constexpr (S::dimension == 3) batch.ry[k] = r_ij.y;
-          batch.dist2[k] = S::dimension == 2 ? r_ij.x * r_ij.x + r_ij.z * r_ij.z : dot(r_ij, r_ij);
+          batch.dist2[k] = dot(r_ij, r_ij);
           batch.reach[k] = 0.5 * (d[i] + d[j]);
           // A contact that has just formed starts from no history (SPEC §3).
           const Vec3 u = touching_pair[k] >> 31 ? spring[p] : Vec3{};
           batch.ux[k] = u.x;
           batch.uz[k] = u.z;
-          const Vec3 relative_velocity = v[i] - v[j];
+          const Vector relative_velocity = v[i] - v[j];
           batch.vx[k] = relative_velocity.x;
           batch.vz[k] = relative_velocity.z;
           if constexpr (Law::kPairConstants > 0) {
@@ -558,7 +631,7 @@ void World::compute_forces_in(const Law& law, double history_dt, Closing closing
             batch.ly[k] = lever.y;
             batch.lz[k] = lever.z;
           } else {
-            batch.lever[k] = (0.5 * d[i]) * w[i].y + (0.5 * d[j]) * w[j].y;
+            batch.lever[k] = (0.5 * d[i]) * w[i] + (0.5 * d[j]) * w[j];
           }
         }
         batch.evaluate(touching, law, dt);
@@ -577,10 +650,10 @@ void World::compute_forces_in(const Law& law, double history_dt, Closing closing
             spring[p] = {batch.ux[k], 0.0, batch.uz[k]};
             f[i].x += batch.fx[k];
             f[i].z += batch.fz[k];
-            t[i].y += batch.nxf[k];
+            t[i] += batch.nxf[k];
             f[j].x -= batch.fx[k];
             f[j].z -= batch.fz[k];
-            t[j].y += batch.nxf[k];
+            t[j] += batch.nxf[k];
           }
           my_worst_overlap = std::max(my_worst_overlap, batch.overlap[k] / std::min(d[i], d[j]));
         }
@@ -595,8 +668,7 @@ void World::compute_forces_in(const Law& law, double history_dt, Closing closing
       // the closing half kick of the step, over this thread's grains.
       const auto my_grains = thread_grains(omp_get_thread_num(), omp_get_num_threads());
       for (std::size_t i = my_grains.first; i < my_grains.second; ++i) {
-        close_step<S::dimension>(v[i], w[i], f[i], t[i], d[i], kick && inv_m[i] != 0.0, half_dt * inv_m[i],
-                                 half_dt * inv_i[i]);
+        close_step(v[i], w[i], f[i], t[i], d[i], kick && inv_m[i] != 0.0, half_dt * inv_m[i], half_dt * inv_i[i]);
       }
     }
   }
@@ -604,6 +676,7 @@ void World::compute_forces_in(const Law& law, double history_dt, Closing closing
 }
 
 void World::check_finite() const {
+  sync_grains();
   for (std::size_t i = 0; i < grains_.size(); ++i) {
     const Vec3& x = grains_.position[i];
     const Vec3& v = grains_.velocity[i];
@@ -614,6 +687,7 @@ void World::check_finite() const {
 }
 
 void World::report_overlap() const {
+  sync_grains();
   for (std::size_t p = 0; p < contacts_.size(); ++p) {
     const auto i = contacts_.first[p], j = contacts_.second[p];
     const Vec3 r = grains_.position[i] - grains_.position[j];
@@ -631,6 +705,7 @@ void World::report_overlap() const {
 }
 
 Energies World::energies() const {
+  sync_grains();
   Energies e;
   for (std::size_t i = 0; i < grains_.size(); ++i) {
     if (grains_.kind[i] != GrainKind::free) continue;
@@ -656,6 +731,7 @@ Energies World::energies() const {
 }
 
 double World::kinetic_energy_per_free_grain() const {
+  sync_grains();
   double kinetic = 0.0;
   std::size_t count = 0;
   for (std::size_t i = 0; i < grains_.size(); ++i) {
@@ -667,6 +743,7 @@ double World::kinetic_energy_per_free_grain() const {
 }
 
 std::string World::state_hash() const {
+  sync_grains();
   std::uint64_t h = util::fnv1a64(&steps_, sizeof steps_);
   const double t = time();
   h = util::fnv1a64(&t, sizeof t, h);

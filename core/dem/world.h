@@ -19,6 +19,7 @@
 #include "core/dem/floor.h"
 #include "core/dem/grains.h"
 #include "core/dem/sector.h"
+#include "core/dem/space.h"
 
 namespace pileflow::dem {
 
@@ -104,8 +105,12 @@ class World {
   const WorldConfig& config() const { return config_; }
   WorldConfig& mutable_config() { return config_; }
   // Every grain in the arrays, images of a sector included (is_image(kind)); the real ones
-  // are those with !is_image(kind).
-  const Grains& grains() const { return grains_; }
+  // are those with !is_image(kind). (A 2D world steps on a copy of its state in the
+  // plane's components, PlanarGrains below; this brings the arrays up to date first.)
+  const Grains& grains() const {
+    sync_grains();
+    return grains_;
+  }
   const ContactList& contacts() const { return contacts_; }
   const RemovalTally& removed() const { return removed_; }
   std::size_t free_grain_count() const;
@@ -150,11 +155,15 @@ class World {
   // kick), then the half kick, drift, the floor placed at time t, the forces reset to the
   // weights, and the largest free displacement since the last rebuild.
   void kick_drift_and_measure(double half_dt, double t);
-  // Its pass over grains [begin, end), compiled for each space, with or without the pending
-  // closing kick and the post; max_d2 and finite are this thread's running values.
-  template <int Dimension, bool Closing, bool Post>
+  // Its pass over grains [begin, end), in space with or without the post, and in the plane;
+  // with or without the pending closing kick. max_d2 and finite are this thread's running
+  // values.
+  template <bool Closing, bool Post>
   void kick_drift_grains(std::size_t begin, std::size_t end, double half_dt, double z_b, double v_b, double& max_d2,
                          bool& finite);
+  template <bool Closing>
+  void kick_drift_plane(std::size_t begin, std::size_t end, double half_dt, double z_b, double v_b, double& max_d2,
+                        bool& finite);
   void place_floor(double t);
   void rebuild_neighbours();
   // What the force stage does after adding the contact forces to the forces in place
@@ -202,6 +211,26 @@ class World {
   // The rotation by +sector_angle (the identity without a sector).
   SectorRotation rotation() const { return SectorRotation::by(config_.sector_angle); }
 
+  // A 2D world's hot state in the plane's components only: x and z of positions,
+  // velocities, forces and the positions at the last rebuild; y of spins and torques (the
+  // others are zero in the plane). The step reads and writes these (2 doubles instead of 3
+  // per vector, 1 instead of 3 per spin), and the whole 2D pile's working set then fits
+  // in a core's second-level cache. The rule: the step's hot stages (kick and drift,
+  // forces, closing kick) enter the plane, copying grains_ over if it is not current;
+  // everything else leaves it first (copying back), so grains_ is what every other
+  // function and every caller sees.
+  struct PlanarGrains {
+    Array<Vec2> position, velocity, force, reference;
+    Array<double> spin, torque;
+  };
+  void enter_plane();
+  void leave_plane();
+  // leave_plane() for const members and callers: it changes how the state is held, not
+  // the state.
+  void sync_grains() const {
+    if (plane_current_) const_cast<World*>(this)->leave_plane();
+  }
+
   WorldConfig config_;
   std::vector<std::uint32_t> images_;  // indices of the free grains' images (kind image)
   int threads_ = 1;
@@ -222,6 +251,8 @@ class World {
   std::vector<BlockFlag> block_done_;
   std::vector<std::vector<BlockVisit>> sweep_orders_;  // each thread's, in the force stage
   std::uint64_t force_evaluations_ = 0;
+  PlanarGrains plane_;
+  bool plane_current_ = false;  // plane_ holds the state and grains_ lags behind it
 };
 
 }  // namespace pileflow::dem
