@@ -146,6 +146,34 @@ TEST_P(History, AdvancingGivesTheStateOfSingleSteps) {
   }
 }
 
+// A 2D world steps on a copy of its state in the plane's components, which reading the
+// state copies back and the next step copies over again; reading the state between steps
+// must not change a bit of what follows (3D, which steps on the arrays themselves, too).
+TEST_P(History, ReadingTheStateBetweenStepsChangesNothing) {
+  const int dim = GetParam();
+  World quiet = vibrating_pile(dim, 2);
+  World watched = vibrating_pile(dim, 2);
+  constexpr int kSteps = 3000;  // past the ramp and many rebuilds
+  double heights = 0.0;
+  for (int k = 0; k < kSteps; ++k) {
+    quiet.step();
+    if (k % 3 == 0) {
+      watched.step();
+    } else {
+      watched.advance_steps(1);
+    }
+    if (k % 7 == 0) heights += watched.grains().position[0].z;
+    if (k % 11 == 0) heights += watched.energies().kinetic;
+    if (k % 13 == 0) watched.request_rebuild();
+    if (k % 13 == 0) quiet.request_rebuild();
+  }
+  EXPECT_TRUE(std::isfinite(heights));
+  EXPECT_GE(quiet.neighbour_rebuilds(), static_cast<std::uint64_t>(kSteps / 13));  // the forced ones at least
+  EXPECT_EQ(watched.state_hash(), quiet.state_hash());
+  EXPECT_TRUE(same_bits(watched.grains().force, quiet.grains().force));
+  EXPECT_TRUE(same_bits(watched.grains().torque, quiet.grains().torque));
+}
+
 TEST_P(History, TruncatedCheckpointIsRefused) {
   Scene s = make_scene(GetParam());
   s.world.step();

@@ -361,6 +361,15 @@ TEST(Sector, GrainsWithinReachOfBothFacesAreRefused) {
   EXPECT_THROW(World{planar}, std::invalid_argument);
   WorldConfig wide = pile_config(1.5 * kPi, 0.0);
   EXPECT_THROW(World{wide}, std::invalid_argument);
+  // A post (on the z axis) needs a 3D world too, sector or not.
+  WorldConfig planar_post = testing::config(2, 1e4, 2.0 / 7.0, 0.5, 0.7, 20.0, 0.0);
+  planar_post.post_radius = 1.0;
+  try {
+    World refused{planar_post};
+    FAIL() << "a post in a 2D world was accepted";
+  } catch (const std::invalid_argument& e) {
+    EXPECT_NE(std::string(e.what()).find("post needs a 3D world"), std::string::npos) << e.what();
+  }
 }
 
 TEST(Sector, PostPushesGrainsOutAlongTheRadius) {
