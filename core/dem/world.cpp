@@ -202,6 +202,7 @@ void World::kick_drift_plane(std::size_t begin, std::size_t end, double half_dt,
   Vec2* f = plane_.force.data();
   double* torque = plane_.torque.data();
   const Vec2* ref = plane_.reference.data();
+  const double* grain_weight = plane_.weight.data();
   const double* inv_m = grains_.inverse_mass.data();
   const double* inv_i = grains_.inverse_inertia.data();
   const double* floor_base_z = grains_.floor_base_z.data();
@@ -231,7 +232,7 @@ void World::kick_drift_plane(std::size_t begin, std::size_t end, double half_dt,
     const Vec2 moved = x[i] - ref[i];
     const double d2 = dot(moved, moved);
     const double v2 = dot(vi, vi);
-    f[i] = {0.0, weight(inv_m[i]).z};
+    f[i] = {0.0, grain_weight[i]};
     torque[i] = 0.0;
     all_finite &= static_cast<unsigned>(std::isfinite(d2)) & static_cast<unsigned>(std::isfinite(v2));
     worst = std::max(worst, d2);
@@ -249,6 +250,7 @@ void World::enter_plane() {
   plane_.reference.resize(n);
   plane_.spin.resize(n);
   plane_.torque.resize(n);
+  plane_.weight.resize(n);
   const bool have_reference = reference_position_.size() == n;
   const Vec3* ref = have_reference ? reference_position_.data() : grains_.position.data();
 #pragma omp parallel for schedule(static) num_threads(threads_) if (parallel(n))
@@ -259,6 +261,7 @@ void World::enter_plane() {
     plane_.reference[i] = {ref[i].x, ref[i].z};
     plane_.spin[i] = grains_.spin[i].y;
     plane_.torque[i] = grains_.torque[i].y;
+    plane_.weight[i] = weight(grains_.inverse_mass[i]).z;
   }
   plane_current_ = true;
 }

@@ -222,6 +222,7 @@ class World {
   struct PlanarGrains {
     Array<Vec2> position, velocity, force, reference;
     Array<double> spin, torque;
+    Array<double> weight;  // the z component of each grain's weight (the kick's start of its force)
   };
   void enter_plane();
   void leave_plane();
