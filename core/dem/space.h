@@ -13,6 +13,12 @@ struct Vec2 {
   double x = 0.0, z = 0.0;
 };
 constexpr Vec2 operator-(const Vec2& a, const Vec2& b) { return {a.x - b.x, a.z - b.z}; }
+constexpr Vec2& operator+=(Vec2& a, const Vec2& b) {
+  a.x += b.x;
+  a.z += b.z;
+  return a;
+}
+constexpr Vec2 operator*(double s, const Vec2& a) { return {s * a.x, s * a.z}; }
 constexpr double dot(const Vec2& a, const Vec2& b) { return a.x * b.x + a.z * b.z; }
 
 struct Planar {

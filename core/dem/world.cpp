@@ -7,6 +7,7 @@
 #include <omp.h>
 #include <stdexcept>
 #include <thread>
+#include <type_traits>
 
 #include "core/dem/blowup.h"
 #include "core/dem/contact_batch.h"
@@ -138,15 +139,19 @@ template <class Vector, class Spin>
 
 }  // namespace
 
-template <bool Closing, bool Post>
+template <int Dimension, bool Closing, bool Post>
 void World::kick_drift_grains(std::size_t begin, std::size_t end, double half_dt, double z_b, double v_b,
                               double& max_d2, bool& finite) {
-  Vec3* x = grains_.position.data();
-  Vec3* v = grains_.velocity.data();
-  Vec3* w = grains_.spin.data();
-  Vec3* f = grains_.force.data();
-  Vec3* torque = grains_.torque.data();
-  const Vec3* ref = reference_position_.data();
+  using S = std::conditional_t<Dimension == 2, Planar, Spatial>;
+  using Vector = typename S::Vector;
+  using Spin = typename S::Spin;
+  Vector* x = hot<Dimension>(plane_.position, grains_.position);
+  Vector* v = hot<Dimension>(plane_.velocity, grains_.velocity);
+  Spin* w = hot<Dimension>(plane_.spin, grains_.spin);
+  Vector* f = hot<Dimension>(plane_.force, grains_.force);
+  Spin* torque = hot<Dimension>(plane_.torque, grains_.torque);
+  const Vector* ref = hot<Dimension>(plane_.reference, reference_position_);
+  const double* plane_weight = plane_.weight.data();  // 2D only
   const double* inv_m = grains_.inverse_mass.data();
   const double* inv_i = grains_.inverse_inertia.data();
   const double* floor_base_z = grains_.floor_base_z.data();
@@ -158,82 +163,42 @@ void World::kick_drift_grains(std::size_t begin, std::size_t end, double half_dt
   for (std::size_t i = begin; i < end; ++i) {
     if (inv_m[i] == 0.0) {
       // A floor grain: zero inverse mass and inertia, its motion prescribed (SPEC §5);
-      // a free grain's image: placed from its owner after this pass.
+      // a free grain's image (3D): placed from its owner after this pass.
       f[i] = {};
       torque[i] = {};
       if (kind[i] == GrainKind::image) continue;
       x[i].z = floor_base_z[i] + z_b;
-      v[i] = {0.0, 0.0, v_b};
+      Vector floor_velocity{};
+      floor_velocity.z = v_b;
+      v[i] = floor_velocity;
       continue;
     }
     const double kick_v = half_dt * inv_m[i], kick_w = half_dt * inv_i[i];
     // The grain's state in locals, so that the two kicks are not stored and read back
     // in between (the arrays might alias, as far as the compiler knows).
-    Vec3 vi = v[i], wi = w[i], ti = torque[i];
-    const Vec3 fi = f[i];
+    Vector vi = v[i];
+    Spin wi = w[i], ti = torque[i];
+    const Vector fi = f[i];
     if constexpr (Closing) close_step(vi, wi, fi, ti, diameter[i], true, kick_v, kick_w);
     half_kick(vi, wi, fi, ti, kick_v, kick_w);
     v[i] = vi;
     w[i] = wi;
     x[i] += dt * vi;
-    const Vec3 moved = x[i] - ref[i];
+    const Vector moved = x[i] - ref[i];
     const double d2 = dot(moved, moved);
     const double v2 = dot(vi, vi);
-    // The forces of the new positions start from the weight; the contacts add to it.
-    f[i] = weight(inv_m[i]);
+    // The forces of the new positions start from the weight (in the plane copy, worked
+    // out when the state entered it); the contacts add to it.
+    if constexpr (Dimension == 2) {
+      f[i] = {0.0, plane_weight[i]};
+    } else {
+      f[i] = weight(inv_m[i]);
+    }
     torque[i] = {};
     if constexpr (Post) {
       if (near_post(i)) f[i] += post_force(i);
     }
     // Without a branch per grain: a blow-up is rare, and check_finite names the grain.
-    all_finite &= static_cast<unsigned>(std::isfinite(d2)) & static_cast<unsigned>(std::isfinite(v2));
-    worst = std::max(worst, d2);
-  }
-  max_d2 = worst;
-  finite = all_finite != 0U;
-}
-
-template <bool Closing>
-void World::kick_drift_plane(std::size_t begin, std::size_t end, double half_dt, double z_b, double v_b,
-                             double& max_d2, bool& finite) {
-  Vec2* x = plane_.position.data();
-  Vec2* v = plane_.velocity.data();
-  double* w = plane_.spin.data();
-  Vec2* f = plane_.force.data();
-  double* torque = plane_.torque.data();
-  const Vec2* ref = plane_.reference.data();
-  const double* grain_weight = plane_.weight.data();
-  const double* inv_m = grains_.inverse_mass.data();
-  const double* inv_i = grains_.inverse_inertia.data();
-  const double* floor_base_z = grains_.floor_base_z.data();
-  const double* diameter = grains_.diameter.data();
-  const double dt = config_.dt;
-  double worst = max_d2;
-  unsigned all_finite = finite ? 1U : 0U;
-  for (std::size_t i = begin; i < end; ++i) {
-    if (inv_m[i] == 0.0) {
-      // A floor grain (there are no images in the plane).
-      f[i] = {};
-      torque[i] = 0.0;
-      x[i].z = floor_base_z[i] + z_b;
-      v[i] = {0.0, v_b};
-      continue;
-    }
-    const double kick_v = half_dt * inv_m[i], kick_w = half_dt * inv_i[i];
-    Vec2 vi = v[i];
-    double wi = w[i], ti = torque[i];
-    const Vec2 fi = f[i];
-    if constexpr (Closing) close_step(vi, wi, fi, ti, diameter[i], true, kick_v, kick_w);
-    half_kick(vi, wi, fi, ti, kick_v, kick_w);
-    v[i] = vi;
-    w[i] = wi;
-    x[i].x += dt * vi.x;
-    x[i].z += dt * vi.z;
-    const Vec2 moved = x[i] - ref[i];
-    const double d2 = dot(moved, moved);
-    const double v2 = dot(vi, vi);
-    f[i] = {0.0, grain_weight[i]};
-    torque[i] = 0.0;
     all_finite &= static_cast<unsigned>(std::isfinite(d2)) & static_cast<unsigned>(std::isfinite(v2));
     worst = std::max(worst, d2);
   }
@@ -302,11 +267,11 @@ void World::kick_drift_and_measure(double half_dt, double t) {
     // One loop for each case, compiled without the tests that do not vary from grain to grain.
     const auto pass = [&]<bool Closing>() {
       if (planar) {
-        kick_drift_plane<Closing>(range.first, range.second, half_dt, z_b, v_b, max_d2, finite);
+        kick_drift_grains<2, Closing, false>(range.first, range.second, half_dt, z_b, v_b, max_d2, finite);
       } else if (post) {
-        kick_drift_grains<Closing, true>(range.first, range.second, half_dt, z_b, v_b, max_d2, finite);
+        kick_drift_grains<3, Closing, true>(range.first, range.second, half_dt, z_b, v_b, max_d2, finite);
       } else {
-        kick_drift_grains<Closing, false>(range.first, range.second, half_dt, z_b, v_b, max_d2, finite);
+        kick_drift_grains<3, Closing, false>(range.first, range.second, half_dt, z_b, v_b, max_d2, finite);
       }
     };
     if (closing) pass.template operator()<true>();
@@ -515,15 +480,11 @@ void World::compute_forces_in(const Law& law, double history_dt, Closing closing
   // The plane's copy of the state in 2D (plane_), the grains' own arrays in 3D.
   using Vector = typename S::Vector;
   using Spin = typename S::Spin;
-  const auto pick = [](auto& planar, auto& spatial) {
-    if constexpr (S::dimension == 2) return planar.data();
-    else return spatial.data();
-  };
-  const Vector* x = pick(plane_.position, grains_.position);
-  Vector* v = pick(plane_.velocity, grains_.velocity);
-  Vector* f = pick(plane_.force, grains_.force);
-  Spin* w = pick(plane_.spin, grains_.spin);
-  Spin* t = pick(plane_.torque, grains_.torque);  // sums n x F_t over the contacts until the last stage
+  const Vector* x = hot<S::dimension>(plane_.position, grains_.position);
+  Vector* v = hot<S::dimension>(plane_.velocity, grains_.velocity);
+  Vector* f = hot<S::dimension>(plane_.force, grains_.force);
+  Spin* w = hot<S::dimension>(plane_.spin, grains_.spin);
+  Spin* t = hot<S::dimension>(plane_.torque, grains_.torque);  // sums n x F_t over the contacts until the last stage
   const double* d = grains_.diameter.data();
   const double* inv_m = grains_.inverse_mass.data();
   const std::uint32_t* first = contacts_.first.data();

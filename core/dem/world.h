@@ -155,15 +155,12 @@ class World {
   // kick), then the half kick, drift, the floor placed at time t, the forces reset to the
   // weights, and the largest free displacement since the last rebuild.
   void kick_drift_and_measure(double half_dt, double t);
-  // Its pass over grains [begin, end), in space with or without the post, and in the plane;
-  // with or without the pending closing kick. max_d2 and finite are this thread's running
-  // values.
-  template <bool Closing, bool Post>
+  // Its pass over grains [begin, end), compiled for each space (the plane's copy of the
+  // state in 2D), with or without the pending closing kick and the post; max_d2 and
+  // finite are this thread's running values.
+  template <int Dimension, bool Closing, bool Post>
   void kick_drift_grains(std::size_t begin, std::size_t end, double half_dt, double z_b, double v_b, double& max_d2,
                          bool& finite);
-  template <bool Closing>
-  void kick_drift_plane(std::size_t begin, std::size_t end, double half_dt, double z_b, double v_b, double& max_d2,
-                        bool& finite);
   void place_floor(double t);
   void rebuild_neighbours();
   // What the force stage does after adding the contact forces to the forces in place
@@ -226,6 +223,13 @@ class World {
   };
   void enter_plane();
   void leave_plane();
+  // The data of the array the step of this space works on: the plane copy's in 2D, the
+  // grains' own in 3D.
+  template <int Dimension, class PlaneArray, class GrainArray>
+  static auto hot(PlaneArray& in_plane, GrainArray& of_grains) {
+    if constexpr (Dimension == 2) return in_plane.data();
+    else return of_grains.data();
+  }
   // leave_plane() for const members and callers: it changes how the state is held, not
   // the state.
   void sync_grains() const {
