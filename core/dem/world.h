@@ -211,8 +211,8 @@ class World {
   // A 2D world's hot state in the plane's components only: x and z of positions,
   // velocities, forces and the positions at the last rebuild; y of spins and torques (the
   // others are zero in the plane). The step reads and writes these (2 doubles instead of 3
-  // per vector, 1 instead of 3 per spin), and the whole 2D pile's working set then fits
-  // in a core's second-level cache. The rule: the step's hot stages (kick and drift,
+  // per vector, 1 instead of 3 per spin), so a 2D pile's working set shrinks by about a
+  // third (bench/RESULTS.md has what it gained). The rule: the step's hot stages (kick and drift,
   // forces, closing kick) enter the plane, copying grains_ over if it is not current;
   // everything else leaves it first (copying back), so grains_ is what every other
   // function and every caller sees.
@@ -231,7 +231,7 @@ class World {
     else return of_grains.data();
   }
   // leave_plane() for const members and callers: it changes how the state is held, not
-  // the state.
+  // the state. Like stepping, not for two threads at once on one world.
   void sync_grains() const {
     if (plane_current_) const_cast<World*>(this)->leave_plane();
   }
