@@ -59,6 +59,14 @@ void World::rebuild_neighbours() {
   // Every pair is written and only a touching one advances the count (no branch per pair:
   // about a third touch, which a branch mispredicts).
   std::vector<CarriedSpring> carried;
+  // In a sector, by grain id, since the images are made anew: grouped by their low id
+  // (counting sort; within a group in list order), the ones whose low id is a are
+  // [history_begin[a], history_begin[a + 1]), a few at most. An image has its owner's id;
+  // each spring is kept in the frame of its low-id grain's real position (turned back
+  // when that grain was the image in the pair), and turned with that grain when it comes
+  // back through a face.
+  std::vector<std::uint32_t> history_begin;
+  std::vector<HistoryEntry> history;
   if (!sector) {
     std::size_t touching = 0;
     for (std::size_t p = 0; p < contacts_.size(); ++p) touching += contacts_.touching[p];
@@ -69,31 +77,26 @@ void World::rebuild_neighbours() {
       k += contacts_.touching[p];
     }
     carried.resize(touching);
-  }
-  // In a sector, by grain id, since the images are made anew: grouped by their low id
-  // (counting sort; within a group in list order), the ones whose low id is a are
-  // [history_begin[a], history_begin[a + 1]), a few at most. An image has its owner's id;
-  // each spring is kept in the frame of its low-id grain's real position (turned back
-  // when that grain was the image in the pair), and turned with that grain when it comes
-  // back through a face.
-  std::vector<std::uint32_t> history_begin(sector ? next_id_ + 2 : 0, 0);
-  for (std::size_t p = 0; sector && p < contacts_.size(); ++p) {
-    if (!contacts_.touching[p]) continue;
-    const std::uint64_t a = grains_.id[contacts_.first[p]], b = grains_.id[contacts_.second[p]];
-    ++history_begin[std::min(a, b) + 2];
-  }
-  for (std::size_t k = 0; k + 2 < history_begin.size(); ++k) history_begin[k + 2] += history_begin[k + 1];
-  std::vector<HistoryEntry> history(sector ? history_begin.back() : 0);
-  for (std::size_t p = 0; sector && p < contacts_.size(); ++p) {
-    if (!contacts_.touching[p]) continue;
-    const std::uint32_t i = contacts_.first[p], j = contacts_.second[p];
-    const std::uint64_t a = grains_.id[i], b = grains_.id[j];
-    Vec3 u = a < b ? contacts_.spring[p] : -contacts_.spring[p];
-    if (is_image(grains_.kind[a < b ? i : j])) u = turn_back(u);
-    const std::int8_t wrap = wrap_of_id[std::min(a, b)];
-    if (wrap > 0) u = turn(u);
-    else if (wrap < 0) u = turn_back(u);
-    history[history_begin[std::min(a, b) + 1]++] = HistoryEntry{std::min(a, b), std::max(a, b), u};
+  } else {
+    history_begin.assign(next_id_ + 2, 0);
+    for (std::size_t p = 0; p < contacts_.size(); ++p) {
+      if (!contacts_.touching[p]) continue;
+      const std::uint64_t a = grains_.id[contacts_.first[p]], b = grains_.id[contacts_.second[p]];
+      ++history_begin[std::min(a, b) + 2];
+    }
+    for (std::size_t k = 0; k + 2 < history_begin.size(); ++k) history_begin[k + 2] += history_begin[k + 1];
+    history.resize(history_begin.back());
+    for (std::size_t p = 0; p < contacts_.size(); ++p) {
+      if (!contacts_.touching[p]) continue;
+      const std::uint32_t i = contacts_.first[p], j = contacts_.second[p];
+      const std::uint64_t a = grains_.id[i], b = grains_.id[j];
+      Vec3 u = a < b ? contacts_.spring[p] : -contacts_.spring[p];
+      if (is_image(grains_.kind[a < b ? i : j])) u = turn_back(u);
+      const std::int8_t wrap = wrap_of_id[std::min(a, b)];
+      if (wrap > 0) u = turn(u);
+      else if (wrap < 0) u = turn_back(u);
+      history[history_begin[std::min(a, b) + 1]++] = HistoryEntry{std::min(a, b), std::max(a, b), u};
+    }
   }
   // The old list is not needed past this point: free it before the new one is built, so
   // that the two are never held at once (the rebuild's peak memory).
@@ -305,8 +308,8 @@ void World::rebuild_neighbours() {
     std::vector<std::uint32_t>().swap(chunk_second[c]);
   }
   const std::size_t pairs = next.first.size();
-  // The force loop marks a pair index with bit 31 (World::compute_forces_in).
-  if (pairs >= (std::size_t{1} << 31)) {
+  // The force loop marks a pair index with a bit of its own (ContactList::kTouchedBefore).
+  if (pairs >= ContactList::kTouchedBefore) {
     throw std::length_error(std::to_string(pairs) + " candidate pairs: at most 2^31 - 1 are supported");
   }
   next.spring.assign(pairs, Vec3{});

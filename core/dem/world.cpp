@@ -533,7 +533,7 @@ void World::compute_forces_in(const Law& law, double history_dt, Closing closing
       // a SIMD vector at a time, then each pair's force added to its two grains in list
       // order, so every grain sums its contributions in the same order at any thread
       // count.
-      // A touching pair's index, with bit 31 set if it touched at the last evaluation.
+      // A touching pair's index, with kTouchedBefore set if it touched at the last evaluation.
       std::uint32_t touching_pair[kContactBatch];
       ContactBatchOf<S, Law> batch;
       const std::uint32_t block_end = pair_begin[block_begin[b + 1]];
@@ -560,12 +560,12 @@ void World::compute_forces_in(const Law& law, double history_dt, Closing closing
             __builtin_prefetch(&v[j]);
             __builtin_prefetch(&w[j]);
           }
-          touching_pair[touching] = p | (static_cast<std::uint32_t>(in_contact[p]) << 31);
+          touching_pair[touching] = p | (in_contact[p] ? ContactList::kTouchedBefore : 0U);
           in_contact[p] = now;
           touching += now;
         }
         for (std::uint32_t k = 0; k < touching; ++k) {
-          const std::uint32_t p = touching_pair[k] & 0x7fffffffU;
+          const std::uint32_t p = touching_pair[k] & ~ContactList::kTouchedBefore;
           const std::uint32_t i = first[p], j = second[p];
           // The same operations as the candidate loop's, so the same bits, for the few
           // candidates that touch.
@@ -576,7 +576,7 @@ void World::compute_forces_in(const Law& law, double history_dt, Closing closing
           batch.dist2[k] = dot(r_ij, r_ij);
           batch.reach[k] = 0.5 * (d[i] + d[j]);
           // A contact that has just formed starts from no history (SPEC §3).
-          const Vec3 u = touching_pair[k] >> 31 ? spring[p] : Vec3{};
+          const Vec3 u = (touching_pair[k] & ContactList::kTouchedBefore) != 0U ? spring[p] : Vec3{};
           batch.ux[k] = u.x;
           batch.uz[k] = u.z;
           const Vector relative_velocity = v[i] - v[j];
@@ -600,7 +600,7 @@ void World::compute_forces_in(const Law& law, double history_dt, Closing closing
         }
         batch.evaluate(touching, law, dt);
         for (std::uint32_t k = 0; k < touching; ++k) {
-          const std::uint32_t p = touching_pair[k] & 0x7fffffffU;
+          const std::uint32_t p = touching_pair[k] & ~ContactList::kTouchedBefore;
           const std::uint32_t i = first[p], j = second[p];
           if constexpr (S::dimension == 3) {
             spring[p] = {batch.ux[k], batch.uy[k], batch.uz[k]};

@@ -75,6 +75,9 @@ struct ContactList {
   Array<std::uint8_t> touching;
   Vec3 history(std::size_t p) const { return touching[p] ? spring[p] : Vec3{}; }
   Array<std::uint32_t> pair_begin;  // size grains + 1
+  // The force loop marks a pair's index with this bit while it batches the touching pairs
+  // (set: the pair touched at the last evaluation), so a list holds fewer pairs than it.
+  static constexpr std::uint32_t kTouchedBefore = std::uint32_t{1} << 31;
   // Grains [block_begin[b], block_begin[b + 1]) form block b: one slab of cells along x.
   // A pair's second grain lies in its first grain's block or in the next one.
   std::vector<std::uint32_t> block_begin;

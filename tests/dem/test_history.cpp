@@ -164,8 +164,10 @@ TEST_P(History, ReadingTheStateBetweenStepsChangesNothing) {
     }
     if (k % 7 == 0) heights += watched.grains().position[0].z;
     if (k % 11 == 0) heights += watched.energies().kinetic;
-    if (k % 13 == 0) watched.request_rebuild();
-    if (k % 13 == 0) quiet.request_rebuild();
+    if (k % 13 == 0) {
+      watched.request_rebuild();
+      quiet.request_rebuild();
+    }
   }
   EXPECT_TRUE(std::isfinite(heights));
   EXPECT_GE(quiet.neighbour_rebuilds(), static_cast<std::uint64_t>(kSteps / 13));  // the forced ones at least
