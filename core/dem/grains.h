@@ -18,6 +18,16 @@ constexpr bool may_pair(GrainKind a, GrainKind b) {
   return (static_cast<std::uint8_t>(a) & static_cast<std::uint8_t>(b)) == 0;
 }
 
+// Gathers v by order: new index k holds old index order[k], `threads` in parallel.
+template <class V>
+void permute(V& v, const std::vector<std::uint32_t>& order, int threads) {
+  V out(order.size());
+  const std::size_t n = order.size();
+#pragma omp parallel for schedule(static) num_threads(threads) if (threads > 1)
+  for (std::size_t k = 0; k < n; ++k) out[k] = v[order[k]];
+  v.swap(out);
+}
+
 struct Grains {
   // Hot state, read and written by the step.
   Array<Vec3> position, velocity, spin, force, torque;
@@ -48,14 +58,24 @@ struct Grains {
   }
 
   // Calls visit(array) on every per-grain array, in one fixed order: the one list that
-  // reordering and the checkpoint codec share, so none of them can miss an array.
+  // reordering and the checkpoint codec share, so none of them can miss an array. The state
+  // the step moves comes first (a 2D world steps on a copy of it, World::PlanarGrains), then
+  // the grains' properties and bookkeeping.
   template <class Self, class Visit>
   static void each_array(Self& g, Visit&& visit) {
+    each_state_array(g, visit);
+    each_property_array(g, visit);
+  }
+  template <class Self, class Visit>
+  static void each_state_array(Self& g, Visit&& visit) {
     visit(g.position);
     visit(g.velocity);
     visit(g.spin);
     visit(g.force);
     visit(g.torque);
+  }
+  template <class Self, class Visit>
+  static void each_property_array(Self& g, Visit&& visit) {
     visit(g.diameter);
     visit(g.inverse_mass);
     visit(g.inverse_inertia);
@@ -71,15 +91,11 @@ struct Grains {
   void reorder(const std::vector<std::uint32_t>& order, int threads = 1) {
     each_array(*this, [&](auto& v) { permute(v, order, threads); });
   }
-
- private:
-  template <class V>
-  static void permute(V& v, const std::vector<std::uint32_t>& order, int threads) {
-    V out(order.size());
-    const std::size_t n = order.size();
-#pragma omp parallel for schedule(static) num_threads(threads) if (threads > 1)
-    for (std::size_t k = 0; k < n; ++k) out[k] = v[order[k]];
-    v.swap(out);
+  // The same for the properties only; the state arrays only take the new size, their
+  // contents left for the caller to write (a 2D world's plane copy holds the state then).
+  void reorder_properties(const std::vector<std::uint32_t>& order, int threads = 1) {
+    each_property_array(*this, [&](auto& v) { permute(v, order, threads); });
+    each_state_array(*this, [&](auto& v) { v.resize(order.size()); });
   }
 };
 

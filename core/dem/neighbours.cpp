@@ -30,15 +30,25 @@ struct CarriedSpring {
 
 constexpr std::uint32_t kRemoved = ~std::uint32_t{0};
 
+// A position in the grid's coordinates (a plane copy's has y = 0).
+inline Vec3 spatial(const Vec3& x) { return x; }
+inline Vec3 spatial(const Vec2& x) { return {x.x, 0.0, x.z}; }
 
 }  // namespace
 
 void World::rebuild_neighbours() {
-  leave_plane();
+  if (plane_current_) rebuild_neighbours_in<true>();
+  else rebuild_neighbours_in<false>();
+}
+
+template <bool InPlane>
+void World::rebuild_neighbours_in() {
   ++rebuilds_;
   rebuild_requested_ = false;
+  // The positions the grid is made from (the plane copy's, or the grains' own).
+  const auto positions = [&] { return hot<InPlane ? 2 : 3>(plane_.position, grains_.position); };
 
-  const bool sector = config_.sector_angle != 0.0;
+  const bool sector = !InPlane && config_.sector_angle != 0.0;  // sectors are 3D
   const SectorRotation turn = rotation(), turn_back = turn.inverse();
   // Sector: which free grains left the wedge (+1: through face 0, they come back rotated
   // by +angle; -1: through the other face, rotated back), by grain id.
@@ -111,7 +121,7 @@ void World::rebuild_neighbours() {
   for (std::size_t i = 0; i < n_all; ++i) {
     if (is_image(grains_.kind[i])) keep[i] = 0;  // made anew below
     if (grains_.kind[i] != GrainKind::free) continue;
-    const Vec3& x = grains_.position[i];
+    const Vec3 x = spatial(positions()[i]);
     const bool left_disk = (x.z < 0.0 && x.x * x.x + x.y * x.y > r2_limit) || x.z < -config_.removal_depth;
     const bool requested =
         std::binary_search(pending_removal_.begin(), pending_removal_.end(), grains_.id[i]);
@@ -173,7 +183,7 @@ void World::rebuild_neighbours() {
   for (std::size_t i = 0; i < n_grid; ++i) {
     if (!keep[i]) continue;
     ++kept;
-    const Vec3& x = grains_.position[i];
+    const Vec3 x = spatial(positions()[i]);
     lo = {std::min(lo.x, x.x), std::min(lo.y, x.y), std::min(lo.z, x.z)};
     hi = {std::max(hi.x, x.x), std::max(hi.y, x.y), std::max(hi.z, x.z)};
   }
@@ -211,7 +221,7 @@ void World::rebuild_neighbours() {
   std::vector<std::uint32_t> grain_cell(n_grid, 0);
   for (std::size_t i = 0; i < n_grid; ++i) {
     if (!keep[i]) continue;
-    grain_cell[i] = static_cast<std::uint32_t>(cell_of(grains_.position[i]));
+    grain_cell[i] = static_cast<std::uint32_t>(cell_of(spatial(positions()[i])));
     ++cell_start[grain_cell[i] + 1];
   }
   for (std::size_t c = 0; c < n_cells; ++c) cell_start[c + 1] += cell_start[c];
@@ -223,7 +233,13 @@ void World::rebuild_neighbours() {
     }
   }
   std::vector<std::uint32_t>().swap(grain_cell);
-  grains_.reorder(order, parallel(n_grid) ? threads_ : 1);
+  const int reorder_threads = parallel(n_grid) ? threads_ : 1;
+  if constexpr (InPlane) {
+    plane_.reorder(order, reorder_threads);
+    grains_.reorder_properties(order, reorder_threads);
+  } else {
+    grains_.reorder(order, reorder_threads);
+  }
   const std::size_t n = grains_.size();
   // Each grain's new index by its old one (kRemoved for a grain removed).
   std::vector<std::uint32_t> new_index(n_grid, kRemoved);
@@ -241,7 +257,7 @@ void World::rebuild_neighbours() {
   // neighbours of grain i lie in the 3 x 3 (x 3) cells around its own; j > i leaves only
   // cells at or after i's, and the cells (kx, ky, cz - 1 .. cz + 1) are contiguous, so each
   // is one range of j.
-  const Vec3* x = grains_.position.data();
+  const auto* x = positions();
   const double* d = grains_.diameter.data();
   const GrainKind* kind = grains_.kind.data();
   const int chunks = threads_;
@@ -258,9 +274,10 @@ void World::rebuild_neighbours() {
     std::vector<std::uint32_t> out_first, out_second;
     std::size_t listed = 0;
     for (std::size_t i = begin; i < end; ++i) {
-      const std::int64_t cx = cell_coord(x[i].x, lo.x, nx);
-      const std::int64_t cy = planar ? 0 : cell_coord(x[i].y, lo.y, ny);
-      const std::int64_t cz = cell_coord(x[i].z, lo.z, nz);
+      const Vec3 xi = spatial(x[i]);
+      const std::int64_t cx = cell_coord(xi.x, lo.x, nx);
+      const std::int64_t cy = planar ? 0 : cell_coord(xi.y, lo.y, ny);
+      const std::int64_t cz = cell_coord(xi.z, lo.z, nz);
       const std::int64_t z_lo = std::max<std::int64_t>(cz - 1, 0), z_hi = std::min(cz + 1, nz - 1);
       const GrainKind kind_i = kind[i];
       const bool floor_i = follows_floor(kind_i);
@@ -279,7 +296,7 @@ void World::rebuild_neighbours() {
           std::uint32_t* list_second = out_second.data();
           for (std::uint32_t j = from; j < to; ++j) {
             const bool floor_j = follows_floor(kind[j]);
-            const Vec3 r = x[i] - x[j];
+            const auto r = x[i] - x[j];
             const double reach = 0.5 * (d[i] + d[j]) + (floor_i || floor_j ? floor_skin : skin);
             list_first[listed] = static_cast<std::uint32_t>(i);
             list_second[listed] = j;
@@ -365,7 +382,8 @@ void World::rebuild_neighbours() {
   std::vector<HistoryEntry>().swap(history);
   std::vector<std::uint32_t>().swap(history_begin);
   contacts_ = std::move(next);
-  reference_position_ = grains_.position;
+  if constexpr (InPlane) plane_.reference = plane_.position;
+  else reference_position_ = grains_.position;
 }
 
 }  // namespace pileflow::dem

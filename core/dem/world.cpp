@@ -234,16 +234,15 @@ void World::enter_plane() {
 void World::leave_plane() {
   if (!plane_current_) return;
   const std::size_t n = grains_.size();
+  reference_position_.resize(n);
 #pragma omp parallel for schedule(static) num_threads(threads_) if (parallel(n))
   for (std::size_t i = 0; i < n; ++i) {
-    grains_.position[i].x = plane_.position[i].x;
-    grains_.position[i].z = plane_.position[i].z;
-    grains_.velocity[i].x = plane_.velocity[i].x;
-    grains_.velocity[i].z = plane_.velocity[i].z;
-    grains_.force[i].x = plane_.force[i].x;
-    grains_.force[i].z = plane_.force[i].z;
-    grains_.spin[i].y = plane_.spin[i];
-    grains_.torque[i].y = plane_.torque[i];
+    grains_.position[i] = {plane_.position[i].x, 0.0, plane_.position[i].z};
+    grains_.velocity[i] = {plane_.velocity[i].x, 0.0, plane_.velocity[i].z};
+    grains_.force[i] = {plane_.force[i].x, 0.0, plane_.force[i].z};
+    grains_.spin[i] = {0.0, plane_.spin[i], 0.0};
+    grains_.torque[i] = {0.0, plane_.torque[i], 0.0};
+    reference_position_[i] = {plane_.reference[i].x, 0.0, plane_.reference[i].z};
   }
   plane_current_ = false;
 }

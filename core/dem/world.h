@@ -165,7 +165,11 @@ class World {
   void kick_drift_grains(std::size_t begin, std::size_t end, double half_dt, double z_b, double v_b, double& max_d2,
                          bool& finite);
   void place_floor(double t);
+  // A 2D world in the midst of stepping rebuilds on its plane copy (InPlane), with no
+  // copy back and forth; any other world on the grains' arrays.
   void rebuild_neighbours();
+  template <bool InPlane>
+  void rebuild_neighbours_in();
   // What the force stage does after adding the contact forces to the forces in place
   // (weights): turn the summed n x F_t into torques, and with torques_and_kick give the
   // step's second half kick; or, pending, leave both to the next pass over the grains.
@@ -216,13 +220,25 @@ class World {
   // others are zero in the plane). The step reads and writes these (2 doubles instead of 3
   // per vector, 1 instead of 3 per spin), so a 2D pile's working set shrinks by about a
   // third (bench/RESULTS.md has what it gained). The rule: the step's hot stages (kick and drift,
-  // forces, closing kick) enter the plane, copying grains_ over if it is not current;
-  // everything else leaves it first (copying back), so grains_ is what every other
-  // function and every caller sees.
+  // forces, closing kick, and a rebuild between them) enter the plane, copying grains_ over
+  // if it is not current; everything else leaves it first (copying back), so grains_ is what
+  // every other function and every caller sees. In the plane, grains_ keeps its properties
+  // (diameters, masses, ids, kinds) current; its state arrays and reference_position_ have
+  // the right size but stale contents, which leaving writes in full (every component off
+  // the plane is zero in a 2D world: add_grain makes it so and the step never changes it).
   struct PlanarGrains {
     Array<Vec2> position, velocity, force, reference;
     Array<double> spin, torque;
     Array<double> weight;  // the z component of each grain's weight (the kick's start of its force)
+    // As Grains::reorder, for all but the reference positions (a rebuild sets them anew).
+    void reorder(const std::vector<std::uint32_t>& order, int threads) {
+      permute(position, order, threads);
+      permute(velocity, order, threads);
+      permute(force, order, threads);
+      permute(spin, order, threads);
+      permute(torque, order, threads);
+      permute(weight, order, threads);
+    }
   };
   void enter_plane();
   void leave_plane();
