@@ -5,12 +5,16 @@
 // sector it also brings grains that left the wedge back through the other face and makes
 // the images anew (core/dem/sector.h).
 #include <algorithm>
+#include <array>
+#include <bit>
+#include <limits>
 #include <cmath>
 #include <omp.h>
 #include <stdexcept>
 #include <string>
 
 #include "core/dem/blowup.h"
+#include "core/dem/lanes.h"
 #include "core/dem/world.h"
 
 namespace pileflow::dem {
@@ -29,6 +33,20 @@ struct CarriedSpring {
 };
 
 constexpr std::uint32_t kRemoved = ~std::uint32_t{0};
+
+// For each set of lanes of a vector (bit l: lane l), the lanes in it in increasing order,
+// then zeros: how the pair search packs the close candidates of one vector to the front.
+constexpr std::size_t kWidth = Lanes::size();
+constexpr auto kPackedLanes = [] {
+  std::array<std::array<std::uint32_t, kWidth>, std::size_t{1} << kWidth> table{};
+  for (std::size_t bits = 0; bits < table.size(); ++bits) {
+    std::size_t k = 0;
+    for (std::uint32_t l = 0; l < kWidth; ++l) {
+      if ((bits >> l) & 1U) table[bits][k++] = l;
+    }
+  }
+  return table;
+}();
 
 // A position in the grid's coordinates (a plane copy's has y = 0).
 inline Vec3 spatial(const Vec3& x) { return x; }
@@ -110,6 +128,7 @@ void World::rebuild_neighbours_in() {
   }
   // The old list is not needed past this point: free it before the new one is built, so
   // that the two are never held at once (the rebuild's peak memory).
+  const std::size_t pairs_before = contacts_.size();
   contacts_ = ContactList{};
 
   // Removal: grains below the floor top beyond the disk edge, grains under the floor
@@ -232,6 +251,9 @@ void World::rebuild_neighbours_in() {
       if (keep[i]) order[fill[grain_cell[i]]++] = static_cast<std::uint32_t>(i);
     }
   }
+  // Each grain's cell, in the new order.
+  std::vector<std::uint32_t> cell_of_grain(kept);
+  for (std::size_t k = 0; k < kept; ++k) cell_of_grain[k] = grain_cell[order[k]];
   std::vector<std::uint32_t>().swap(grain_cell);
   const int reorder_threads = parallel(n_grid) ? threads_ : 1;
   if constexpr (InPlane) {
@@ -256,12 +278,70 @@ void World::rebuild_neighbours_in() {
   // Candidate pairs, j > i, floor-floor and image-image excluded (may_pair). The
   // neighbours of grain i lie in the 3 x 3 (x 3) cells around its own; j > i leaves only
   // cells at or after i's, and the cells (kx, ky, cz - 1 .. cz + 1) are contiguous, so each
-  // is one range of j.
-  const auto* x = positions();
-  const double* d = grains_.diameter.data();
+  // is one range of j, the same for every grain of a cell. A pair is listed when its
+  // centres are closer than (h_i + h_j) + skin, h being half the diameter plus, for a floor
+  // grain, the floor's excursion. The test runs on a vector of candidates at once, on
+  // copies of the positions as separate arrays padded by a vector's width (the padding's
+  // positions are NaN, never close). Which pairs beyond contact are listed changes no
+  // value of a step, only which pairs it looks at.
+  constexpr std::size_t width = kWidth;
+  const std::size_t padded = n + width;
+  const double not_a_position = std::numeric_limits<double>::quiet_NaN();
+  std::vector<double> sx(padded, not_a_position), sy(planar ? 0 : padded, not_a_position), sz(padded, not_a_position),
+      half_reach(padded, 0.0);
+  {
+    const auto* x = positions();
+    const double excursion = config_.floor.max_excursion();
+    for (std::size_t i = 0; i < n; ++i) {
+      const Vec3 xi = spatial(x[i]);
+      sx[i] = xi.x;
+      if (!planar) sy[i] = xi.y;
+      sz[i] = xi.z;
+      half_reach[i] = 0.5 * grains_.diameter[i] + (follows_floor(grains_.kind[i]) ? excursion : 0.0);
+    }
+  }
   const GrainKind* kind = grains_.kind.data();
+  // Grain i against the candidates [from, to): each one's first and second grain written at
+  // position `listed` onwards, and the count advanced for the close ones; the new count.
+  const double* px = sx.data();
+  const double* py = sy.data();
+  const double* pz = sz.data();
+  const double* ph = half_reach.data();
+  const auto search = [&]<bool Planar>(std::size_t i, std::uint32_t from, std::uint32_t to, bool any_partner,
+                                       std::uint32_t* list_first, std::uint32_t* list_second, std::size_t listed) {
+    const Lanes xi(px[i]), zi(pz[i]), hi(ph[i]), skin_lanes(skin);
+    const Lanes yi(Planar ? 0.0 : py[i]);
+    const GrainKind kind_i = kind[i];
+    for (std::uint32_t j = from; j < to; j += width) {
+      const Lanes dx = xi - Lanes(px + j, stdx::element_aligned);
+      Lanes r2 = dx * dx;
+      if constexpr (!Planar) {
+        const Lanes dy = yi - Lanes(py + j, stdx::element_aligned);
+        r2 += dy * dy;
+      }
+      const Lanes dz = zi - Lanes(pz + j, stdx::element_aligned);
+      r2 += dz * dz;
+      const Lanes reach_ij = (hi + Lanes(ph + j, stdx::element_aligned)) + skin_lanes;
+      // Lane l's verdict in bit l, within the range and for kinds that pair.
+      unsigned bits = lane_bits(r2 < reach_ij * reach_ij);
+      if (to - j < width) bits &= (1U << (to - j)) - 1U;
+      if (!any_partner) {
+        for (std::uint32_t l = 0; l < width && j + l < to; ++l) {
+          bits &= ~(static_cast<unsigned>(!may_pair(kind_i, kind[j + l])) << l);
+        }
+      }
+      // The close ones packed to the front (their lanes in order), a whole vector written.
+      const auto& lanes = kPackedLanes[bits];
+      for (std::uint32_t l = 0; l < width; ++l) {
+        list_first[listed + l] = static_cast<std::uint32_t>(i);
+        list_second[listed + l] = j + lanes[l];
+      }
+      listed += static_cast<std::size_t>(std::popcount(bits));
+    }
+    return listed;
+  };
   const int chunks = threads_;
-  std::vector<std::vector<std::uint32_t>> chunk_first(chunks), chunk_second(chunks);
+  std::vector<Array<std::uint32_t>> chunk_first(chunks), chunk_second(chunks);
 #pragma omp parallel for schedule(static, 1) num_threads(threads_) if (parallel(n))
   for (int c = 0; c < chunks; ++c) {
     const std::size_t begin = n * static_cast<std::size_t>(c) / static_cast<std::size_t>(chunks);
@@ -270,40 +350,49 @@ void World::rebuild_neighbours_in() {
     // and a push_back to them from two threads would write one cache line for every pair.
     // Every grain examined is written and only a close one advances the count (no branch
     // per grain examined: about a third of them are listed, which a branch mispredicts),
-    // so there is room for a whole range of them before it is searched.
-    std::vector<std::uint32_t> out_first, out_second;
+    // so there is room for a whole range of them, rounded up to vectors, before it is searched.
+    // Sized for about the old list's share (a list changes little between rebuilds), so
+    // that it seldom grows, and with one thread becomes the list itself.
+    const std::size_t expected = pairs_before / static_cast<std::size_t>(chunks);
+    Array<std::uint32_t> out_first(expected + expected / 16 + 1024), out_second(out_first.size());
     std::size_t listed = 0;
+    struct Range {
+      std::uint32_t from, to;
+    };
+    std::array<Range, 9> ranges{};
+    std::size_t range_count = 0;
+    std::uint32_t ranges_of_cell = ~std::uint32_t{0};
     for (std::size_t i = begin; i < end; ++i) {
-      const Vec3 xi = spatial(x[i]);
-      const std::int64_t cx = cell_coord(xi.x, lo.x, nx);
-      const std::int64_t cy = planar ? 0 : cell_coord(xi.y, lo.y, ny);
-      const std::int64_t cz = cell_coord(xi.z, lo.z, nz);
-      const std::int64_t z_lo = std::max<std::int64_t>(cz - 1, 0), z_hi = std::min(cz + 1, nz - 1);
-      const GrainKind kind_i = kind[i];
-      const bool floor_i = follows_floor(kind_i);
-      for (std::int64_t kx = std::max<std::int64_t>(cx - 1, 0); kx <= std::min(cx + 1, nx - 1); ++kx) {
-        for (std::int64_t ky = std::max<std::int64_t>(cy - 1, 0); ky <= std::min(cy + 1, ny - 1); ++ky) {
-          const std::uint32_t from = std::max<std::uint32_t>(cell_start[cell_index(kx, ky, z_lo)],
-                                                             static_cast<std::uint32_t>(i + 1));
-          const std::uint32_t to = cell_start[cell_index(kx, ky, z_hi) + 1];
-          if (from >= to) continue;
-          if (listed + (to - from) > out_first.size()) {
-            const std::size_t room = std::max<std::size_t>(2 * out_first.size(), listed + (to - from) + 1024);
-            out_first.resize(room);
-            out_second.resize(room);
-          }
-          std::uint32_t* list_first = out_first.data();
-          std::uint32_t* list_second = out_second.data();
-          for (std::uint32_t j = from; j < to; ++j) {
-            const bool floor_j = follows_floor(kind[j]);
-            const auto r = x[i] - x[j];
-            const double reach = 0.5 * (d[i] + d[j]) + (floor_i || floor_j ? floor_skin : skin);
-            list_first[listed] = static_cast<std::uint32_t>(i);
-            list_second[listed] = j;
-            listed += static_cast<std::size_t>(dot(r, r) < reach * reach) &
-                      static_cast<std::size_t>(may_pair(kind_i, kind[j]));
+      if (cell_of_grain[i] != ranges_of_cell) {
+        ranges_of_cell = cell_of_grain[i];
+        const std::int64_t cz = ranges_of_cell % nz;
+        const std::int64_t cy = (ranges_of_cell / nz) % ny;
+        const std::int64_t cx = ranges_of_cell / (nz * ny);
+        const std::int64_t z_lo = std::max<std::int64_t>(cz - 1, 0), z_hi = std::min(cz + 1, nz - 1);
+        range_count = 0;
+        for (std::int64_t kx = std::max<std::int64_t>(cx - 1, 0); kx <= std::min(cx + 1, nx - 1); ++kx) {
+          for (std::int64_t ky = std::max<std::int64_t>(cy - 1, 0); ky <= std::min(cy + 1, ny - 1); ++ky) {
+            const Range r{cell_start[cell_index(kx, ky, z_lo)], cell_start[cell_index(kx, ky, z_hi) + 1]};
+            // Ranges wholly before this cell's grains hold no j > i.
+            if (r.to > cell_start[ranges_of_cell]) ranges[range_count++] = r;
           }
         }
+      }
+      const GrainKind kind_i = kind[i];
+      const bool any_partner = kind_i == GrainKind::free && !sector;  // pairs with every kind
+      for (std::size_t k = 0; k < range_count; ++k) {
+        const std::uint32_t from = std::max<std::uint32_t>(ranges[k].from, static_cast<std::uint32_t>(i + 1));
+        const std::uint32_t to = ranges[k].to;
+        if (from >= to) continue;
+        if (listed + (to - from) + width > out_first.size()) {
+          const std::size_t room = std::max<std::size_t>(2 * out_first.size(), listed + (to - from) + width + 1024);
+          out_first.resize(room);
+          out_second.resize(room);
+        }
+        std::uint32_t* list_first = out_first.data();
+        std::uint32_t* list_second = out_second.data();
+        listed = planar ? search.template operator()<true>(i, from, to, any_partner, list_first, list_second, listed)
+                        : search.template operator()<false>(i, from, to, any_partner, list_first, list_second, listed);
       }
     }
     out_first.resize(listed);
@@ -311,18 +400,28 @@ void World::rebuild_neighbours_in() {
     chunk_first[c] = std::move(out_first);
     chunk_second[c] = std::move(out_second);
   }
+  std::vector<double>().swap(sx);
+  std::vector<double>().swap(sy);
+  std::vector<double>().swap(sz);
+  std::vector<double>().swap(half_reach);
+  std::vector<std::uint32_t>().swap(cell_of_grain);
   // Chunks are joined in grain order, so the pair order does not depend on the threads.
-  // Each chunk is released as soon as it is appended.
+  // Each chunk is released as soon as it is appended; a single one is the list.
   ContactList next;
-  std::size_t candidate_pairs = 0;
-  for (int c = 0; c < chunks; ++c) candidate_pairs += chunk_first[c].size();
-  next.first.reserve(candidate_pairs);
-  next.second.reserve(candidate_pairs);
-  for (int c = 0; c < chunks; ++c) {
-    next.first.insert(next.first.end(), chunk_first[c].begin(), chunk_first[c].end());
-    next.second.insert(next.second.end(), chunk_second[c].begin(), chunk_second[c].end());
-    std::vector<std::uint32_t>().swap(chunk_first[c]);
-    std::vector<std::uint32_t>().swap(chunk_second[c]);
+  if (chunks == 1) {
+    next.first = std::move(chunk_first[0]);
+    next.second = std::move(chunk_second[0]);
+  } else {
+    std::size_t candidate_pairs = 0;
+    for (int c = 0; c < chunks; ++c) candidate_pairs += chunk_first[c].size();
+    next.first.reserve(candidate_pairs);
+    next.second.reserve(candidate_pairs);
+    for (int c = 0; c < chunks; ++c) {
+      next.first.insert(next.first.end(), chunk_first[c].begin(), chunk_first[c].end());
+      next.second.insert(next.second.end(), chunk_second[c].begin(), chunk_second[c].end());
+      Array<std::uint32_t>().swap(chunk_first[c]);
+      Array<std::uint32_t>().swap(chunk_second[c]);
+    }
   }
   const std::size_t pairs = next.first.size();
   // The force loop marks a pair index with a bit of its own (ContactList::kTouchedBefore).
