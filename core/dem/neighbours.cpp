@@ -449,13 +449,14 @@ void World::rebuild_neighbours_in() {
     const std::uint32_t a = new_index[carried[c].first], b = new_index[carried[c].second];
     if (a == kRemoved || b == kRemoved) continue;
     const std::uint32_t low = std::min(a, b), high = std::max(a, b);
+    // Without a branch per pair looked at (where the match sits varies from pair to pair).
+    std::uint32_t found = kRemoved;
     for (std::uint32_t p = next.pair_begin[low]; p < next.pair_begin[low + 1]; ++p) {
-      if (next.second[p] == high) {
-        next.spring[p] = a < b ? carried[c].spring : -carried[c].spring;
-        next.touching[p] = 1;
-        break;
-      }
+      found = next.second[p] == high ? p : found;
     }
+    if (found == kRemoved) continue;
+    next.spring[found] = a < b ? carried[c].spring : -carried[c].spring;
+    next.touching[found] = 1;
   }
   std::vector<CarriedSpring>().swap(carried);
   std::vector<std::uint32_t>().swap(new_index);
