@@ -223,9 +223,10 @@ class World {
   // forces, closing kick, and a rebuild between them) enter the plane, copying grains_ over
   // if it is not current; everything else leaves it first (copying back), so grains_ is what
   // every other function and every caller sees. In the plane, grains_ keeps its properties
-  // (diameters, masses, ids, kinds) current; its state arrays and reference_position_ have
-  // the right size but stale contents, which leaving writes in full (every component off
-  // the plane is zero in a 2D world: add_grain makes it so and the step never changes it).
+  // (diameters, masses, ids, kinds) current; its state arrays keep the right size but stale
+  // contents, and so does reference_position_ after a rebuild in the plane; leaving writes
+  // them in full (every component off the plane is zero in a 2D world: add_grain makes it
+  // so and the step never changes it).
   struct PlanarGrains {
     Array<Vec2> position, velocity, force, reference;
     Array<double> spin, torque;
