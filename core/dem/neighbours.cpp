@@ -287,8 +287,13 @@ void World::rebuild_neighbours_in() {
   constexpr std::size_t width = kWidth;
   const std::size_t padded = n + width;
   const double not_a_position = std::numeric_limits<double>::quiet_NaN();
-  std::vector<double> sx(padded, not_a_position), sy(planar ? 0 : padded, not_a_position), sz(padded, not_a_position),
-      half_reach(padded, 0.0);
+  // One block for all of them (x, z, half reach, and y in 3D), allocated and freed once.
+  std::vector<double> copies((planar ? 3 : 4) * padded, not_a_position);
+  double* const sx = copies.data();
+  double* const sz = sx + padded;
+  double* const half_reach = sz + padded;
+  double* const sy = planar ? nullptr : half_reach + padded;
+  std::fill(half_reach + n, half_reach + padded, 0.0);
   {
     const auto* x = positions();
     const double excursion = config_.floor.max_excursion();
@@ -303,10 +308,10 @@ void World::rebuild_neighbours_in() {
   const GrainKind* kind = grains_.kind.data();
   // Grain i against the candidates [from, to): each one's first and second grain written at
   // position `listed` onwards, and the count advanced for the close ones; the new count.
-  const double* px = sx.data();
-  const double* py = sy.data();
-  const double* pz = sz.data();
-  const double* ph = half_reach.data();
+  const double* px = sx;
+  const double* py = sy;
+  const double* pz = sz;
+  const double* ph = half_reach;
   const auto search = [&]<bool Planar>(std::size_t i, std::uint32_t from, std::uint32_t to, bool any_partner,
                                        std::uint32_t* list_first, std::uint32_t* list_second, std::size_t listed) {
     const Lanes xi(px[i]), zi(pz[i]), hi(ph[i]), skin_lanes(skin);
@@ -400,10 +405,7 @@ void World::rebuild_neighbours_in() {
     chunk_first[c] = std::move(out_first);
     chunk_second[c] = std::move(out_second);
   }
-  std::vector<double>().swap(sx);
-  std::vector<double>().swap(sy);
-  std::vector<double>().swap(sz);
-  std::vector<double>().swap(half_reach);
+  std::vector<double>().swap(copies);
   std::vector<std::uint32_t>().swap(cell_of_grain);
   // Chunks are joined in grain order, so the pair order does not depend on the threads.
   // Each chunk is released as soon as it is appended; a single one is the list.
