@@ -1,7 +1,8 @@
 // Neighbour search: a cell grid with Verlet skin lists, rebuilt when grains may have moved
 // into contact range. Each rebuild also removes grains that left the disk, re-sorts the
 // grains by cell for memory locality, and carries every contact's tangential history over
-// by grain id (so it survives rebuilds, re-sorting and removals; SPEC §3). In a periodic
+// (by the grains' indices before and after; in a sector by grain id), so that it survives
+// rebuilds, re-sorting and removals (SPEC §3). In a periodic
 // sector it also brings grains that left the wedge back through the other face and makes
 // the images anew (core/dem/sector.h).
 #include <algorithm>
