@@ -282,9 +282,9 @@ void World::rebuild_neighbours_in() {
   // is one range of j, the same for every grain of a cell. A pair is listed when its
   // centres are closer than (h_i + h_j) + skin, h being half the diameter plus, for a floor
   // grain, the floor's excursion. The test runs on a vector of candidates at once, on
-  // copies of the positions as separate arrays padded by a vector's width (the padding's
-  // positions are NaN, never close). Which pairs beyond contact are listed changes no
-  // value of a step, only which pairs it looks at.
+  // copies of the positions as separate arrays padded by a vector's width (the padding is
+  // NaN, never close). Which pairs beyond contact are listed changes no value of a step,
+  // only which pairs it looks at.
   constexpr std::size_t width = kWidth;
   const std::size_t padded = n + width;
   const double not_a_position = std::numeric_limits<double>::quiet_NaN();
@@ -294,7 +294,6 @@ void World::rebuild_neighbours_in() {
   double* const sz = sx + padded;
   double* const half_reach = sz + padded;
   double* const sy = planar ? nullptr : half_reach + padded;
-  std::fill(half_reach + n, half_reach + padded, 0.0);
   {
     const auto* x = positions();
     const double excursion = config_.floor.max_excursion();
@@ -309,25 +308,21 @@ void World::rebuild_neighbours_in() {
   const GrainKind* kind = grains_.kind.data();
   // Grain i against the candidates [from, to): each one's first and second grain written at
   // position `listed` onwards, and the count advanced for the close ones; the new count.
-  const double* px = sx;
-  const double* py = sy;
-  const double* pz = sz;
-  const double* ph = half_reach;
   const auto search = [&]<bool Planar>(std::size_t i, std::uint32_t from, std::uint32_t to, bool any_partner,
                                        std::uint32_t* list_first, std::uint32_t* list_second, std::size_t listed) {
-    const Lanes xi(px[i]), zi(pz[i]), hi(ph[i]), skin_lanes(skin);
-    const Lanes yi(Planar ? 0.0 : py[i]);
+    const Lanes xi(sx[i]), zi(sz[i]), hi(half_reach[i]), skin_lanes(skin);
+    const Lanes yi(Planar ? 0.0 : sy[i]);
     const GrainKind kind_i = kind[i];
     for (std::uint32_t j = from; j < to; j += width) {
-      const Lanes dx = xi - Lanes(px + j, stdx::element_aligned);
+      const Lanes dx = xi - Lanes(sx + j, stdx::element_aligned);
       Lanes r2 = dx * dx;
       if constexpr (!Planar) {
-        const Lanes dy = yi - Lanes(py + j, stdx::element_aligned);
+        const Lanes dy = yi - Lanes(sy + j, stdx::element_aligned);
         r2 += dy * dy;
       }
-      const Lanes dz = zi - Lanes(pz + j, stdx::element_aligned);
+      const Lanes dz = zi - Lanes(sz + j, stdx::element_aligned);
       r2 += dz * dz;
-      const Lanes reach_ij = (hi + Lanes(ph + j, stdx::element_aligned)) + skin_lanes;
+      const Lanes reach_ij = (hi + Lanes(half_reach + j, stdx::element_aligned)) + skin_lanes;
       // Lane l's verdict in bit l, within the range and for kinds that pair.
       unsigned bits = lane_bits(r2 < reach_ij * reach_ij);
       if (to - j < width) bits &= (1U << (to - j)) - 1U;
