@@ -350,21 +350,29 @@ void World::list_images() {
   }
 }
 
-void World::step_leaving_closing_kick() {
+void World::step_leaving_closing_kick(bool another_follows) {
   if (!prepared_) prepare();
   const double dt = config_.dt;
   // Velocity Verlet (SPEC §4): half kick, drift (the floor moved to the new time), forces
   // at the new positions, half kick. The last half kick is left to the next step's first
   // pass (or finish_step), which gives it before its own: the same operations on each
-  // grain in the same order, in one pass over the grains instead of two.
-  kick_drift_and_measure(0.5 * dt, time_origin_ + static_cast<double>(steps_ + 1) * dt);
+  // grain in the same order, in one pass over the grains instead of two. When another
+  // step follows at once, the force stage itself runs that pass, a block at a time.
+  if (drifted_ahead_) {
+    drifted_ahead_ = false;
+  } else {
+    kick_drift_and_measure(0.5 * dt, time_origin_ + static_cast<double>(steps_ + 1) * dt);
+  }
   ++steps_;
   // Two free grains approach by at most twice the largest free displacement since the
   // list was built; pairs with a floor grain carry the floor's excursion in their skin.
   if (rebuild_requested_ || 2.0 * max_free_displacement_ >= config_.skin) rebuild_neighbours();
   if (images_.empty()) {
-    compute_forces(dt, Closing::pending);
-    closing_pending_ = true;
+    // The blocks hold every grain after a rebuild, which adding a grain requests.
+    const bool ahead = another_follows && contacts_.blocks() > 0 && contacts_.block_begin.back() == grains_.size();
+    compute_forces(dt, ahead ? Closing::drift_ahead : Closing::pending);
+    closing_pending_ = !ahead;
+    drifted_ahead_ = ahead;
   } else {
     // A sector's images fold their torques onto their owners first (fold_images).
     compute_forces(dt, Closing::torques_and_kick);
@@ -394,17 +402,21 @@ void World::finish_step() {
 }
 
 void World::step() {
-  step_leaving_closing_kick();
+  step_leaving_closing_kick(false);
   finish_step();
 }
 
 void World::advance_to(double t_end) {
-  while (time() < t_end) step_leaving_closing_kick();
+  while (time() < t_end) {
+    // Whether the loop goes on after this step: time() then, by the same expression.
+    const bool another = time_origin_ + static_cast<double>(steps_ + 1) * config_.dt < t_end;
+    step_leaving_closing_kick(another);
+  }
   finish_step();
 }
 
 void World::advance_steps(std::uint64_t n) {
-  for (std::uint64_t s = 0; s < n; ++s) step_leaving_closing_kick();
+  for (std::uint64_t s = 0; s < n; ++s) step_leaving_closing_kick(s + 1 < n);
   finish_step();
 }
 
@@ -496,7 +508,19 @@ void World::compute_forces_in(const Law& law, double history_dt, Closing closing
   const bool kick = closing == Closing::torques_and_kick;
   const double half_dt = 0.5 * config_.dt;
   const double* inv_i = grains_.inverse_inertia.data();
+  const double limit = config_.max_overlap_fraction;
   double worst_overlap = 0.0;
+  OverlapExcess excess;
+  // With drift_ahead: the next step's first half (kick_drift_and_measure's pass), given to
+  // each block's grains once both blocks whose pairs reach them are done; the floor at
+  // the next step's time, and the largest displacement and finiteness over all grains.
+  const bool ahead = closing == Closing::drift_ahead;
+  const double next_time = time_origin_ + static_cast<double>(steps_ + 1) * config_.dt;
+  const double z_b = ahead ? config_.floor.height(next_time) : 0.0;
+  const double v_b = ahead ? config_.floor.velocity(next_time) : 0.0;
+  const bool post = config_.post_radius > 0.0;
+  double max_d2 = 0.0;
+  bool finite = true;
 
   // The hand-off between neighbouring threads (see the stage below): block b's flag holds
   // this evaluation's number once its pairs are done.
@@ -520,6 +544,19 @@ void World::compute_forces_in(const Law& law, double history_dt, Closing closing
     const int me = omp_get_thread_num();
     const auto my_blocks = thread_blocks(me, omp_get_num_threads());
     double my_worst_overlap = 0.0;
+    OverlapExcess my_excess;
+    double my_max_d2 = 0.0;
+    bool my_finite = true;
+    const auto drift_block = [&](std::size_t c) {
+      const std::size_t begin = block_begin[c], end = block_begin[c + 1];
+      if constexpr (S::dimension == 2) {
+        kick_drift_grains<2, true, false>(begin, end, half_dt, z_b, v_b, my_max_d2, my_finite);
+      } else if (post) {
+        kick_drift_grains<3, true, true>(begin, end, half_dt, z_b, v_b, my_max_d2, my_finite);
+      } else {
+        kick_drift_grains<3, true, false>(begin, end, half_dt, z_b, v_b, my_max_d2, my_finite);
+      }
+    };
     std::vector<BlockVisit>& order = sweep_orders_[static_cast<std::size_t>(me)];
     block_sweep(my_blocks.first, my_blocks.second, blocks, order);
     for (const BlockVisit& visit : order) {
@@ -535,8 +572,9 @@ void World::compute_forces_in(const Law& law, double history_dt, Closing closing
       // A touching pair's index, with kTouchedBefore set if it touched at the last evaluation.
       std::uint32_t touching_pair[kContactBatch];
       ContactBatchOf<S, Law> batch;
-      const std::uint32_t block_end = pair_begin[block_begin[b + 1]];
-      for (std::uint32_t chunk = pair_begin[block_begin[b]]; chunk < block_end; chunk += kContactBatch) {
+      double block_worst_overlap = 0.0;
+      const std::uint32_t block_first = pair_begin[block_begin[b]], block_end = pair_begin[block_begin[b + 1]];
+      for (std::uint32_t chunk = block_first; chunk < block_end; chunk += kContactBatch) {
         const std::uint32_t end = std::min(block_end, chunk + kContactBatch);
         if constexpr (S::dimension == 3) {
           // The next chunk's springs: at a large pile's size they come from main memory,
@@ -618,14 +656,43 @@ void World::compute_forces_in(const Law& law, double history_dt, Closing closing
             f[j].z -= batch.fz[k];
             t[j] += batch.nxf[k];
           }
-          my_worst_overlap = std::max(my_worst_overlap, batch.overlap[k] / std::min(d[i], d[j]));
+          block_worst_overlap = std::max(block_worst_overlap, batch.overlap[k] / std::min(d[i], d[j]));
         }
       }
+      if (!(block_worst_overlap <= limit)) {
+        // Rare: the block's first pair past the limit, from the positions (not moved yet).
+        for (std::uint32_t p = block_first; p < block_end && p < my_excess.pair; ++p) {
+          const std::uint32_t i = first[p], j = second[p];
+          const Vector r_ij = x[i] - x[j];
+          const double fraction = (0.5 * (d[i] + d[j]) - std::sqrt(dot(r_ij, r_ij))) / std::min(d[i], d[j]);
+          if (!(fraction <= limit)) {
+            my_excess = {p, fraction};
+            break;
+          }
+        }
+      }
+      my_worst_overlap = std::max(my_worst_overlap, block_worst_overlap);
       if (visit.signal) done[b].set(evaluation);
+      if (ahead) {
+        // An odd block comes after both its even neighbours: its own grains and the next
+        // block's have all their contributions now (those of blocks b - 1, b and b, b + 1),
+        // and no pair left in this stage reads them. Block 0 has only its own.
+        if (b % 2 == 1) {
+          drift_block(b);
+          if (b + 1 < blocks) drift_block(b + 1);
+        } else if (b == 0) {
+          drift_block(0);
+        }
+      }
     }
 #pragma omp critical(pileflow_worst_overlap)
-    worst_overlap = std::max(worst_overlap, my_worst_overlap);
-    if (closing != Closing::pending) {
+    {
+      worst_overlap = std::max(worst_overlap, my_worst_overlap);
+      if (my_excess.pair < excess.pair) excess = my_excess;
+      max_d2 = std::max(max_d2, my_max_d2);
+      finite = finite && my_finite;
+    }
+    if (closing == Closing::torques || closing == Closing::torques_and_kick) {
 #pragma omp barrier
       // Stage: torques, T_k = -(d_k/2) n x F_t for both grains of a pair (SPEC §3), and
       // the closing half kick of the step, over this thread's grains.
@@ -635,7 +702,11 @@ void World::compute_forces_in(const Law& law, double history_dt, Closing closing
       }
     }
   }
-  if (!(worst_overlap <= config_.max_overlap_fraction)) report_overlap();
+  if (!(worst_overlap <= limit)) report_overlap(excess);
+  if (ahead) {
+    if (!finite) check_finite();
+    max_free_displacement_ = std::sqrt(max_d2);
+  }
 }
 
 void World::check_finite() const {
@@ -649,20 +720,13 @@ void World::check_finite() const {
   throw BlowUp(steps_, time(), 0, "non-finite value");
 }
 
-void World::report_overlap() const {
-  sync_grains();
-  for (std::size_t p = 0; p < contacts_.size(); ++p) {
-    const auto i = contacts_.first[p], j = contacts_.second[p];
-    const Vec3 r = grains_.position[i] - grains_.position[j];
-    const double dist = norm(r);
-    const double overlap = 0.5 * (grains_.diameter[i] + grains_.diameter[j]) - dist;
-    const double fraction = overlap / std::min(grains_.diameter[i], grains_.diameter[j]);
-    if (!(fraction <= config_.max_overlap_fraction)) {
-      throw BlowUp(steps_, time(), grains_.id[i],
-                   "overlap " + std::to_string(fraction) + " of the smaller diameter with grain " +
-                       std::to_string(grains_.id[j]) + " exceeds the limit " +
-                       std::to_string(config_.max_overlap_fraction));
-    }
+void World::report_overlap(const OverlapExcess& excess) const {
+  if (excess.pair < contacts_.size()) {
+    const auto i = contacts_.first[excess.pair], j = contacts_.second[excess.pair];
+    throw BlowUp(steps_, time(), grains_.id[i],
+                 "overlap " + std::to_string(excess.fraction) + " of the smaller diameter with grain " +
+                     std::to_string(grains_.id[j]) + " exceeds the limit " +
+                     std::to_string(config_.max_overlap_fraction));
   }
   throw BlowUp(steps_, time(), 0, "overlap is not finite");
 }

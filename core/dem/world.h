@@ -99,8 +99,9 @@ class World {
   // Steps until time() >= t_end (whole steps).
   void advance_to(double t_end);
   // n whole steps. advance_to and advance_steps leave the state where as many step() calls
-  // would, bit for bit; between their steps the closing half kick of one step runs in the
-  // same pass over the grains as the next step's opening half kick (one pass fewer).
+  // would, bit for bit. Between their steps, the closing half kick of one step and the
+  // next step's opening half kick and drift run on each block of grains as soon as the
+  // force stage is done with it, while its grains are still in cache (no pass of their own).
   void advance_steps(std::uint64_t n);
 
   double time() const { return time_origin_ + static_cast<double>(steps_) * config_.dt; }
@@ -150,8 +151,10 @@ class World {
   friend struct WorldCodec;
 
   // A step whose closing half kick (and the torques from the summed n x F_t before it) is
-  // left to the next step's first pass or to finish_step(): closing_pending_ says so.
-  void step_leaving_closing_kick();
+  // left to the next step's first pass or to finish_step(): closing_pending_ says so. With
+  // another_follows (the caller takes another step at once, and no sector), the force
+  // stage gives it and the next step's first half itself: drifted_ahead_ says so.
+  void step_leaving_closing_kick(bool another_follows);
   // The closing half kick left pending, if any: the state of a completed step.
   void finish_step();
   // The first half of a step: the previous step's pending closing kick (torques, half
@@ -172,8 +175,9 @@ class World {
   void rebuild_neighbours_in();
   // What the force stage does after adding the contact forces to the forces in place
   // (weights): turn the summed n x F_t into torques, and with torques_and_kick give the
-  // step's second half kick; or, pending, leave both to the next pass over the grains.
-  enum class Closing { torques, torques_and_kick, pending };
+  // step's second half kick; or, pending, leave both to the next pass over the grains;
+  // or, with the next step's first half, do that pass block by block (drift_ahead).
+  enum class Closing { torques, torques_and_kick, pending, drift_ahead };
   void compute_forces(double history_dt, Closing closing);
   template <class S, class Law>
   void compute_forces_in(const Law& law, double history_dt, Closing closing);
@@ -185,7 +189,13 @@ class World {
     return inverse_mass == 0.0 ? Vec3{} : Vec3{0.0, 0.0, -config_.gravity / inverse_mass};
   }
   void check_finite() const;
-  [[noreturn]] void report_overlap() const;
+  // The first pair in list order whose overlap passes the limit, found by the force stage
+  // (before any of its grains moved on).
+  struct OverlapExcess {
+    std::uint32_t pair = ~std::uint32_t{0};
+    double fraction = 0.0;
+  };
+  [[noreturn]] void report_overlap(const OverlapExcess& excess) const;
   // Sector: the images placed from their owners; their forces and torques rotated back
   // onto the owners, then the closing half kick (with then_kick); the post's push on grain i.
   void place_images();
@@ -271,6 +281,7 @@ class World {
   std::uint64_t rebuilds_ = 0;
   bool prepared_ = false;
   bool closing_pending_ = false;  // the last step's torques and closing half kick are not done
+  bool drifted_ahead_ = false;    // the next step's first half is done (Closing::drift_ahead)
   bool rebuild_requested_ = true;
   double max_free_displacement_ = 0.0;
   std::vector<BlockFlag> block_done_;

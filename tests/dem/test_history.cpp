@@ -222,14 +222,26 @@ TEST_P(History, BlowUpNamesStepGrainAndQuantity) {
   World w(cfg);
   w.add_grain({-1.05, 0, 0}, {50.0, 0, 0}, {}, 1.0, GrainKind::free);
   w.add_grain({0, 0, 0}, {}, {}, 1.0, GrainKind::free);
+  std::string advanced_what;
   try {
     w.advance_to(1.0);
     FAIL() << "no blow-up reported";
   } catch (const BlowUp& e) {
-    const std::string what = e.what();
-    EXPECT_NE(what.find("step"), std::string::npos);
-    EXPECT_NE(what.find("grain"), std::string::npos);
-    EXPECT_NE(what.find("overlap"), std::string::npos);
+    advanced_what = e.what();
+    EXPECT_NE(advanced_what.find("step"), std::string::npos);
+    EXPECT_NE(advanced_what.find("grain"), std::string::npos);
+    EXPECT_NE(advanced_what.find("overlap"), std::string::npos);
+  }
+  // Stepped one step at a time (no next half step run within the force stage), the same
+  // report at the same step.
+  World single(cfg);
+  single.add_grain({-1.05, 0, 0}, {50.0, 0, 0}, {}, 1.0, GrainKind::free);
+  single.add_grain({0, 0, 0}, {}, {}, 1.0, GrainKind::free);
+  try {
+    while (single.time() < 1.0) single.step();
+    FAIL() << "no blow-up reported stepping one step at a time";
+  } catch (const BlowUp& e) {
+    EXPECT_EQ(std::string(e.what()), advanced_what);
   }
   World nan_world(cfg);
   nan_world.add_grain({0, 0, 0}, {std::nan(""), 0, 0}, {}, 1.0, GrainKind::free);
