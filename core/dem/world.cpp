@@ -160,7 +160,13 @@ void World::kick_drift_grains(std::size_t begin, std::size_t end, double half_dt
   const double dt = config_.dt;
   double worst = max_d2;
   unsigned all_finite = finite ? 1U : 0U;
+  const bool fetch_ahead = fetch_ahead_of_cache();
   for (std::size_t i = begin; i < end; ++i) {
+    // The floor grains' heights are read only here, a few grains apart (the bottom of
+    // each column of cells), which the hardware does not fetch ahead of a large pile.
+    if constexpr (Dimension == 3) {
+      if (fetch_ahead) __builtin_prefetch(floor_base_z + i + 64);
+    }
     if (inv_m[i] == 0.0) {
       // A floor grain: zero inverse mass and inertia, its motion prescribed (SPEC §5);
       // a free grain's image (3D): placed from its owner after this pass.
@@ -509,6 +515,7 @@ void World::compute_forces_in(const Law& law, double history_dt, Closing closing
   const double half_dt = 0.5 * config_.dt;
   const double* inv_i = grains_.inverse_inertia.data();
   const double limit = config_.max_overlap_fraction;
+  const bool fetch_ahead = fetch_ahead_of_cache();
   double worst_overlap = 0.0;
   OverlapExcess excess;
   // With drift_ahead: the next step's first half (kick_drift_and_measure's pass), given to
@@ -604,6 +611,13 @@ void World::compute_forces_in(const Law& law, double history_dt, Closing closing
         for (std::uint32_t k = 0; k < touching; ++k) {
           const std::uint32_t p = touching_pair[k] & ~ContactList::kTouchedBefore;
           const std::uint32_t i = first[p], j = second[p];
+          if constexpr (S::dimension == 3) {
+            // The partner's force and torque, added to once the batch is evaluated.
+            if (fetch_ahead) {
+              __builtin_prefetch(&f[j], 1);
+              __builtin_prefetch(&t[j], 1);
+            }
+          }
           // The same operations as the candidate loop's, so the same bits, for the few
           // candidates that touch.
           const Vector r_ij = x[i] - x[j];

@@ -188,6 +188,11 @@ class World {
   Vec3 weight(double inverse_mass) const {
     return inverse_mass == 0.0 ? Vec3{} : Vec3{0.0, 0.0, -config_.gravity / inverse_mass};
   }
+  // Whether the grains are too many for the cache, so that a 3D step fetches ahead what the
+  // hardware does not (the partners' forces, the floor grains' heights). Below this, the
+  // extra instructions cost more than they save (bench/RESULTS.md).
+  static constexpr std::size_t kFetchAheadGrains = 100000;
+  bool fetch_ahead_of_cache() const { return grains_.size() >= kFetchAheadGrains; }
   void check_finite() const;
   // The first pair in list order whose overlap passes the limit, found by the force stage
   // (before any of its grains moved on).
