@@ -165,7 +165,7 @@ void World::kick_drift_grains(std::size_t begin, std::size_t end, double half_dt
     // The floor grains' heights are read only here, a few grains apart (the bottom of
     // each column of cells), which the hardware does not fetch ahead of a large pile.
     if constexpr (Dimension == 3) {
-      if (fetch_ahead) __builtin_prefetch(floor_base_z + i + 64);
+      if (fetch_ahead) __builtin_prefetch(floor_base_z + (i + 64 < end ? i + 64 : i));
     }
     if (inv_m[i] == 0.0) {
       // A floor grain: zero inverse mass and inertia, its motion prescribed (SPEC §5);
@@ -583,14 +583,6 @@ void World::compute_forces_in(const Law& law, double history_dt, Closing closing
       const std::uint32_t block_first = pair_begin[block_begin[b]], block_end = pair_begin[block_begin[b + 1]];
       for (std::uint32_t chunk = block_first; chunk < block_end; chunk += kContactBatch) {
         const std::uint32_t end = std::min(block_end, chunk + kContactBatch);
-        if constexpr (S::dimension == 3) {
-          // The next chunk's springs: at a large pile's size they come from main memory,
-          // sparsely (only the touching pairs' are read), and the hardware prefetch lags.
-          const std::uint32_t ahead_end = std::min(block_end, end + kContactBatch);
-          const char* line = reinterpret_cast<const char*>(spring + end);
-          const char* last = reinterpret_cast<const char*>(spring + ahead_end);
-          for (; line < last; line += 64) __builtin_prefetch(line);
-        }
         std::uint32_t touching = 0;
         for (std::uint32_t p = chunk; p < end; ++p) {
           const std::uint32_t i = first[p], j = second[p];
@@ -603,6 +595,11 @@ void World::compute_forces_in(const Law& law, double history_dt, Closing closing
             // partner is often in the next slab of cells, whose grains are not in cache.
             __builtin_prefetch(&v[j]);
             __builtin_prefetch(&w[j]);
+            // The spring of the pair a chunk ahead: at a large pile's size the springs
+            // come from main memory, sparsely (only the touching pairs' are read), and
+            // the hardware prefetch lags. One per pair spreads the misses over the chunk
+            // (a burst of the next chunk's lines at once filled the miss queue).
+            __builtin_prefetch(&spring[p + kContactBatch < block_end ? p + kContactBatch : p]);
           }
           touching_pair[touching] = p | (in_contact[p] ? ContactList::kTouchedBefore : 0U);
           in_contact[p] = now;
