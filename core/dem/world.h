@@ -125,6 +125,10 @@ class World {
   // more than they save on small scenes. The result is the same either way.
   void set_parallel_minimum(std::size_t items) { parallel_minimum_ = items; }
   static constexpr std::size_t kDefaultParallelMinimum = 1024;
+  // A 3D world of at least this many grains fetches ahead of the cache what the hardware
+  // does not (fetch_ahead_of_cache below); it changes no value. Set lower for tests.
+  void set_fetch_ahead_minimum(std::size_t grains) { fetch_ahead_minimum_ = grains; }
+  static constexpr std::size_t kFetchAheadGrains = 100000;
   bool parallel(std::size_t items) const { return threads_ > 1 && items >= parallel_minimum_; }
 
   Energies energies() const;
@@ -191,8 +195,7 @@ class World {
   // Whether the grains are too many for the cache, so that a 3D step fetches ahead what the
   // hardware does not (the partners' forces, the floor grains' heights). Below this, the
   // extra instructions cost more than they save (bench/RESULTS.md).
-  static constexpr std::size_t kFetchAheadGrains = 100000;
-  bool fetch_ahead_of_cache() const { return grains_.size() >= kFetchAheadGrains; }
+  bool fetch_ahead_of_cache() const { return grains_.size() >= fetch_ahead_minimum_; }
   void check_finite() const;
   // The first pair in list order whose overlap passes the limit, found by the force stage
   // (before any of its grains moved on).
@@ -275,6 +278,7 @@ class World {
   std::vector<std::uint32_t> images_;  // indices of the free grains' images (kind image)
   int threads_ = 1;
   std::size_t parallel_minimum_ = kDefaultParallelMinimum;
+  std::size_t fetch_ahead_minimum_ = kFetchAheadGrains;
   Grains grains_;
   ContactList contacts_;
   Array<Vec3> reference_position_;  // positions at the last rebuild

@@ -118,6 +118,21 @@ TEST_P(History, PileStateIsIdenticalForOneTwoAndThreeThreadsAndAfterRestart) {
   EXPECT_EQ(one.state_hash(), restarted.state_hash());
 }
 
+// Fetching ahead of the cache (on by default only for 3D worlds of 1e5 grains or more)
+// only asks the processor for data early: the state is the same bit for bit with it.
+TEST_P(History, FetchingAheadChangesNothing) {
+  const int dim = GetParam();
+  for (const int threads : {1, 2}) {
+    World plain = vibrating_pile(dim, threads);
+    World fetching = vibrating_pile(dim, threads);
+    fetching.set_fetch_ahead_minimum(0);
+    plain.advance_steps(2000);
+    fetching.advance_steps(2000);
+    EXPECT_GT(plain.neighbour_rebuilds(), 5U);
+    EXPECT_EQ(fetching.state_hash(), plain.state_hash()) << threads << " threads";
+  }
+}
+
 // advance_steps and advance_to give a step's closing half kick in the next step's first
 // pass; the states they leave must be those of as many single steps, bit for bit, forces
 // and torques included (the next step and a checkpoint start from them).
