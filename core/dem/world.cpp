@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <array>
+#include <bit>
 #include <cmath>
 #include <numbers>
 #include <omp.h>
@@ -137,6 +138,58 @@ template <class Vector, class Spin>
   if (kick) half_kick(v, w, f, t, kick_v, kick_w);
 }
 
+// a where mask is all ones, b where it is zero: a select on the bits (the compiler turns a
+// plain ?: on stored values back into a branch, which stops it vectorising the loop).
+[[gnu::always_inline]] inline double pick(std::int64_t mask, double a, double b) {
+  return std::bit_cast<double>((mask & std::bit_cast<std::int64_t>(a)) | (~mask & std::bit_cast<std::int64_t>(b)));
+}
+
+// kick_drift_grains in the plane: the same operations on each grain, without a branch,
+// so that the compiler does several grains at once (a 2D world has no images; its floor
+// grains, of zero inverse mass and inertia, are placed by select instead of a branch, and
+// the weight in the plane copy is zero for them). The largest squared displacement is
+// kept as bits: for doubles >= 0 their order is that of the numbers (a NaN is caught by
+// the finiteness test, and then the largest does not matter). In space the same form was
+// slower (bench/RESULTS.md): there the grains' vectors have three components.
+template <bool Closing>
+void kick_drift_plane(std::size_t begin, std::size_t end, double half_dt, double dt, double z_b, double v_b,
+                      Vec2* __restrict x, Vec2* __restrict v, double* __restrict w, Vec2* __restrict f,
+                      double* __restrict torque, const Vec2* __restrict ref, const double* __restrict weight,
+                      const double* __restrict inv_m, const double* __restrict inv_i,
+                      const double* __restrict floor_base_z, const double* __restrict diameter,
+                      std::int64_t& worst_bits, unsigned& all_finite) {
+  std::int64_t worst = worst_bits;
+  unsigned finite = all_finite;
+  for (std::size_t i = begin; i < end; ++i) {
+    const bool fixed = inv_m[i] == 0.0;
+    const double kick_v = half_dt * inv_m[i], kick_w = half_dt * inv_i[i];
+    Vec2 vi = v[i];
+    const double w_before = w[i];
+    double wi = w_before, ti = torque[i];
+    const Vec2 fi = f[i];
+    if constexpr (Closing) close_step(vi, wi, fi, ti, diameter[i], true, kick_v, kick_w);
+    half_kick(vi, wi, fi, ti, kick_v, kick_w);
+    const Vec2 xi = x[i];
+    const Vec2 moved_to{xi.x + dt * vi.x, xi.z + dt * vi.z};
+    const Vec2 shift = moved_to - ref[i];
+    const double d2 = dot(shift, shift);
+    const double v2 = dot(vi, vi);
+    const double floor_z = floor_base_z[i] + z_b;
+    const std::int64_t mask = -static_cast<std::int64_t>(fixed);
+    x[i] = {pick(mask, xi.x, moved_to.x), pick(mask, floor_z, moved_to.z)};
+    v[i] = {pick(mask, 0.0, vi.x), pick(mask, v_b, vi.z)};
+    w[i] = pick(mask, w_before, wi);
+    f[i] = {0.0, weight[i]};
+    torque[i] = 0.0;
+    finite &= static_cast<unsigned>(fixed) |
+              (static_cast<unsigned>(std::isfinite(d2)) & static_cast<unsigned>(std::isfinite(v2)));
+    const std::int64_t bits = ~mask & std::bit_cast<std::int64_t>(d2);
+    worst = bits > worst ? bits : worst;
+  }
+  worst_bits = worst;
+  all_finite = finite;
+}
+
 }  // namespace
 
 template <int Dimension, bool Closing, bool Post>
@@ -160,6 +213,14 @@ void World::kick_drift_grains(std::size_t begin, std::size_t end, double half_dt
   const double dt = config_.dt;
   double worst = max_d2;
   unsigned all_finite = finite ? 1U : 0U;
+  if constexpr (Dimension == 2) {
+    std::int64_t worst_bits = std::bit_cast<std::int64_t>(worst);
+    kick_drift_plane<Closing>(begin, end, half_dt, dt, z_b, v_b, x, v, w, f, torque, ref, plane_weight, inv_m, inv_i,
+                              floor_base_z, diameter, worst_bits, all_finite);
+    max_d2 = std::bit_cast<double>(worst_bits);
+    finite = all_finite != 0U;
+    return;
+  }
   const bool fetch_ahead = fetch_ahead_of_cache();
   for (std::size_t i = begin; i < end; ++i) {
     // The floor grains' heights are read only here, a few grains apart (the bottom of
