@@ -1,6 +1,8 @@
 #pragma once
 // Grain state as structure of arrays (hot state) with the bookkeeping (ids, kinds) beside it.
 #include <cstdint>
+#include <tuple>
+#include <utility>
 #include <vector>
 
 #include "core/dem/huge_pages.h"
@@ -18,14 +20,21 @@ constexpr bool may_pair(GrainKind a, GrainKind b) {
   return (static_cast<std::uint8_t>(a) & static_cast<std::uint8_t>(b)) == 0;
 }
 
-// Gathers v by order: new index k holds old index order[k], `threads` in parallel.
-template <class V>
-void permute(V& v, const std::vector<std::uint32_t>& order, int threads) {
-  V out(order.size());
+// Gathers each array by order: new index k holds old index order[k], `threads` in
+// parallel, all arrays in one parallel region (one per array cost a fork and join each,
+// several microseconds on a small pile's rebuild).
+template <class... V>
+void permute(const std::vector<std::uint32_t>& order, int threads, V&... arrays) {
   const std::size_t n = order.size();
+  std::tuple<V...> out{V(n)...};
+  [&]<std::size_t... I>(std::index_sequence<I...>) {
 #pragma omp parallel for schedule(static) num_threads(threads) if (threads > 1)
-  for (std::size_t k = 0; k < n; ++k) out[k] = v[order[k]];
-  v.swap(out);
+    for (std::size_t k = 0; k < n; ++k) {
+      const std::uint32_t from = order[k];
+      ((std::get<I>(out)[k] = arrays[from]), ...);
+    }
+    (arrays.swap(std::get<I>(out)), ...);
+  }(std::index_sequence_for<V...>{});
 }
 
 struct Grains {
@@ -68,33 +77,34 @@ struct Grains {
   }
   template <class Self, class Visit>
   static void each_state_array(Self& g, Visit&& visit) {
-    visit(g.position);
-    visit(g.velocity);
-    visit(g.spin);
-    visit(g.force);
-    visit(g.torque);
+    with_state_arrays(g, [&](auto&... v) { (visit(v), ...); });
   }
   template <class Self, class Visit>
   static void each_property_array(Self& g, Visit&& visit) {
-    visit(g.diameter);
-    visit(g.inverse_mass);
-    visit(g.inverse_inertia);
-    visit(g.id);
-    visit(g.kind);
-    visit(g.floor_base_z);
-    visit(g.owner);
+    with_property_arrays(g, [&](auto&... v) { (visit(v), ...); });
+  }
+  // The same arrays, in the same order, given to f at once.
+  template <class Self, class F>
+  static void with_state_arrays(Self& g, F&& f) {
+    f(g.position, g.velocity, g.spin, g.force, g.torque);
+  }
+  template <class Self, class F>
+  static void with_property_arrays(Self& g, F&& f) {
+    f(g.diameter, g.inverse_mass, g.inverse_inertia, g.id, g.kind, g.floor_base_z, g.owner);
   }
 
   // Reorders every array: new index k holds old index order[k]. order may be shorter than
   // size() (the grains it omits are removed). `threads` gather in parallel (a copy each:
   // the result does not depend on it).
   void reorder(const std::vector<std::uint32_t>& order, int threads = 1) {
-    each_array(*this, [&](auto& v) { permute(v, order, threads); });
+    with_state_arrays(*this, [&](auto&... state) {
+      with_property_arrays(*this, [&](auto&... properties) { permute(order, threads, state..., properties...); });
+    });
   }
   // The same for the properties only; the state arrays only take the new size, their
   // contents left for the caller to write (a 2D world's plane copy holds the state then).
   void reorder_properties(const std::vector<std::uint32_t>& order, int threads = 1) {
-    each_property_array(*this, [&](auto& v) { permute(v, order, threads); });
+    with_property_arrays(*this, [&](auto&... v) { permute(order, threads, v...); });
     each_state_array(*this, [&](auto& v) { v.resize(order.size()); });
   }
 };

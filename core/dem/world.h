@@ -251,12 +251,7 @@ class World {
     Array<double> weight;  // the z component of each grain's weight (the kick's start of its force)
     // As Grains::reorder, for all but the reference positions (a rebuild sets them anew).
     void reorder(const std::vector<std::uint32_t>& order, int threads) {
-      permute(position, order, threads);
-      permute(velocity, order, threads);
-      permute(force, order, threads);
-      permute(spin, order, threads);
-      permute(torque, order, threads);
-      permute(weight, order, threads);
+      permute(order, threads, position, velocity, force, spin, torque, weight);
     }
   };
   void enter_plane();
