@@ -204,7 +204,6 @@ void World::kick_drift_grains(std::size_t begin, std::size_t end, double half_dt
   Vector* f = hot<Dimension>(plane_.force, grains_.force);
   Spin* torque = hot<Dimension>(plane_.torque, grains_.torque);
   const Vector* ref = hot<Dimension>(plane_.reference, reference_position_);
-  const double* plane_weight = plane_.weight.data();  // 2D only
   const double* inv_m = grains_.inverse_mass.data();
   const double* inv_i = grains_.inverse_inertia.data();
   const double* floor_base_z = grains_.floor_base_z.data();
@@ -215,61 +214,51 @@ void World::kick_drift_grains(std::size_t begin, std::size_t end, double half_dt
   unsigned all_finite = finite ? 1U : 0U;
   if constexpr (Dimension == 2) {
     std::int64_t worst_bits = std::bit_cast<std::int64_t>(worst);
-    kick_drift_plane<Closing>(begin, end, half_dt, dt, z_b, v_b, x, v, w, f, torque, ref, plane_weight, inv_m, inv_i,
-                              floor_base_z, diameter, worst_bits, all_finite);
+    kick_drift_plane<Closing>(begin, end, half_dt, dt, z_b, v_b, x, v, w, f, torque, ref, plane_.weight.data(), inv_m,
+                              inv_i, floor_base_z, diameter, worst_bits, all_finite);
     max_d2 = std::bit_cast<double>(worst_bits);
-    finite = all_finite != 0U;
-    return;
-  }
-  const bool fetch_ahead = fetch_ahead_of_cache();
-  for (std::size_t i = begin; i < end; ++i) {
-    // The floor grains' heights are read only here, a few grains apart (the bottom of
-    // each column of cells), which the hardware does not fetch ahead of a large pile.
-    if constexpr (Dimension == 3) {
+  } else {
+    const bool fetch_ahead = fetch_ahead_of_cache();
+    for (std::size_t i = begin; i < end; ++i) {
+      // The floor grains' heights are read only here, a few grains apart (the bottom of
+      // each column of cells), which the hardware does not fetch ahead of a large pile.
       if (fetch_ahead) __builtin_prefetch(floor_base_z + (i + 64 < end ? i + 64 : i));
-    }
-    if (inv_m[i] == 0.0) {
-      // A floor grain: zero inverse mass and inertia, its motion prescribed (SPEC §5);
-      // a free grain's image (3D): placed from its owner after this pass.
-      f[i] = {};
-      torque[i] = {};
-      if (kind[i] == GrainKind::image) continue;
-      x[i].z = floor_base_z[i] + z_b;
-      Vector floor_velocity{};
-      floor_velocity.z = v_b;
-      v[i] = floor_velocity;
-      continue;
-    }
-    const double kick_v = half_dt * inv_m[i], kick_w = half_dt * inv_i[i];
-    // The grain's state in locals, so that the two kicks are not stored and read back
-    // in between (the arrays might alias, as far as the compiler knows).
-    Vector vi = v[i];
-    Spin wi = w[i], ti = torque[i];
-    const Vector fi = f[i];
-    if constexpr (Closing) close_step(vi, wi, fi, ti, diameter[i], true, kick_v, kick_w);
-    half_kick(vi, wi, fi, ti, kick_v, kick_w);
-    v[i] = vi;
-    w[i] = wi;
-    x[i] += dt * vi;
-    const Vector moved = x[i] - ref[i];
-    const double d2 = dot(moved, moved);
-    const double v2 = dot(vi, vi);
-    // The forces of the new positions start from the weight (in the plane copy, worked
-    // out when the state entered it); the contacts add to it.
-    if constexpr (Dimension == 2) {
-      f[i] = {0.0, plane_weight[i]};
-    } else {
+      if (inv_m[i] == 0.0) {
+        // A floor grain: zero inverse mass and inertia, its motion prescribed (SPEC §5);
+        // a free grain's image: placed from its owner after this pass.
+        f[i] = {};
+        torque[i] = {};
+        if (kind[i] == GrainKind::image) continue;
+        x[i].z = floor_base_z[i] + z_b;
+        v[i] = {0.0, 0.0, v_b};
+        continue;
+      }
+      const double kick_v = half_dt * inv_m[i], kick_w = half_dt * inv_i[i];
+      // The grain's state in locals, so that the two kicks are not stored and read back
+      // in between (the arrays might alias, as far as the compiler knows).
+      Vector vi = v[i];
+      Spin wi = w[i], ti = torque[i];
+      const Vector fi = f[i];
+      if constexpr (Closing) close_step(vi, wi, fi, ti, diameter[i], true, kick_v, kick_w);
+      half_kick(vi, wi, fi, ti, kick_v, kick_w);
+      v[i] = vi;
+      w[i] = wi;
+      x[i] += dt * vi;
+      const Vector moved = x[i] - ref[i];
+      const double d2 = dot(moved, moved);
+      const double v2 = dot(vi, vi);
+      // The forces of the new positions start from the weight; the contacts add to it.
       f[i] = weight(inv_m[i]);
+      torque[i] = {};
+      if constexpr (Post) {
+        if (near_post(i)) f[i] += post_force(i);
+      }
+      // Without a branch per grain: a blow-up is rare, and check_finite names the grain.
+      all_finite &= static_cast<unsigned>(std::isfinite(d2)) & static_cast<unsigned>(std::isfinite(v2));
+      worst = std::max(worst, d2);
     }
-    torque[i] = {};
-    if constexpr (Post) {
-      if (near_post(i)) f[i] += post_force(i);
-    }
-    // Without a branch per grain: a blow-up is rare, and check_finite names the grain.
-    all_finite &= static_cast<unsigned>(std::isfinite(d2)) & static_cast<unsigned>(std::isfinite(v2));
-    worst = std::max(worst, d2);
+    max_d2 = worst;
   }
-  max_d2 = worst;
   finite = all_finite != 0U;
 }
 
