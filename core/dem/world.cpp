@@ -618,6 +618,14 @@ void World::compute_forces_in(const Law& law, double history_dt, Closing closing
     block_sweep(my_blocks.first, my_blocks.second, blocks, order);
     for (const BlockVisit& visit : order) {
       const std::size_t b = visit.block;
+      if (!visit.pairs) {
+        // The drift entry: this run's first block, once the previous thread's last is done.
+        if (ahead) {
+          done[b - 1].wait_for(evaluation);
+          drift_block(b);
+        }
+        continue;
+      }
       if (visit.wait_before) done[b - 1].wait_for(evaluation);
       if (visit.wait_after) done[b + 1].wait_for(evaluation);
       // The block's pairs a batch of candidates at a time, in list order: first which
@@ -740,7 +748,8 @@ void World::compute_forces_in(const Law& law, double history_dt, Closing closing
         // and no pair left in this stage reads them. Block 0 has only its own.
         if (b % 2 == 1) {
           drift_block(b);
-          if (b + 1 < blocks) drift_block(b + 1);
+          // The next block's too, unless it is the next thread's (its drift entry).
+          if (b + 1 < my_blocks.second) drift_block(b + 1);
         } else if (b == 0) {
           drift_block(0);
         }

@@ -1,10 +1,13 @@
 // The force stage's visiting order (core/dem/block_sweep.h), checked over every way of
-// cutting a row of blocks into the runs of a team: each block once; each odd block after
-// both its even neighbours, in its own thread's order or by waiting for the other thread's
-// signal; every wait answered by a signal; and no thread waiting before it has given its
-// own signals, so no two threads can wait for each other. These are what make the forces
-// the same bits at any thread count (every grain sums its contributions in one order) and
-// free of data races (two blocks that write one grain never run at once).
+// cutting a row of blocks into the runs of a team: each block's pairs once; each odd block
+// after both its even neighbours, in its own thread's order or by waiting for the other
+// thread's signal; every wait answered by a signal; signals in two tiers (an even block's
+// before its thread waits for anything, an odd block's after waits for even blocks only, the
+// drift entry's wait last), so no two threads can wait for each other; and, with the next
+// step's first half done in the stage, every block's grains drifted once, after the pairs
+// of both blocks that reach them, by the thread that owns them. These are what make the
+// forces the same bits at any thread count (every grain sums its contributions in one
+// order) and free of data races (two blocks that write one grain never run at once).
 #include <gtest/gtest.h>
 
 #include <cstddef>
@@ -36,6 +39,7 @@ void check_team(const std::vector<std::size_t>& cuts) {
       const BlockVisit& v = orders[t][q];
       ASSERT_GE(v.block, cuts[t]);
       ASSERT_LT(v.block, cuts[t + 1]);
+      if (!v.pairs) continue;
       ++visits[v.block];
       owner[v.block] = static_cast<int>(t);
       position[v.block] = static_cast<int>(q);
@@ -43,15 +47,38 @@ void check_team(const std::vector<std::size_t>& cuts) {
     }
   }
   for (std::size_t b = 0; b < blocks; ++b) ASSERT_EQ(visits[b], 1) << "block " << b;
+  std::vector<int> drifted(blocks, 0);
   for (std::size_t t = 0; t < team; ++t) {
+    const std::size_t first = cuts[t], end = cuts[t + 1];
     bool waited = false;
-    for (const BlockVisit& v : orders[t]) {
+    for (std::size_t q = 0; q < orders[t].size(); ++q) {
+      const BlockVisit& v = orders[t][q];
       const std::size_t b = v.block;
+      if (!v.pairs) {
+        // The drift entry: last, for an even first block after another thread's run.
+        EXPECT_EQ(q + 1, orders[t].size()) << "drift entry for block " << b << " is not last";
+        EXPECT_TRUE(b == first && b > 0 && b % 2 == 0) << "drift entry for block " << b;
+        EXPECT_TRUE(v.wait_before && !v.wait_after && !v.signal);
+        EXPECT_NE(owner[b - 1], static_cast<int>(t));
+        EXPECT_TRUE(signalled[b - 1]) << "drift entry waits for block " << b - 1 << ", which never signals";
+        ++drifted[b];
+        continue;
+      }
       if (v.signal) {
-        EXPECT_FALSE(waited) << "block " << b << " signals after a wait";
-        EXPECT_EQ(b % 2, 0U) << "odd block " << b << " signals";
+        if (b % 2 == 0) {
+          EXPECT_FALSE(waited) << "even block " << b << " signals after a wait";
+        } else {
+          EXPECT_TRUE(b + 1 == end && end < blocks) << "odd block " << b << " signals, not last before another run";
+        }
       }
       waited = waited || v.wait_before || v.wait_after;
+      // Drift ahead: block 0 after its own pairs; after an odd block, its grains and the
+      // next block's if that block is this run's.
+      if (b == 0) ++drifted[0];
+      if (b % 2 == 1) {
+        ++drifted[b];
+        if (b + 1 < end) ++drifted[b + 1];
+      }
       if (b % 2 == 0) {
         EXPECT_FALSE(v.wait_before || v.wait_after) << "even block " << b << " waits";
         continue;
@@ -73,6 +100,7 @@ void check_team(const std::vector<std::size_t>& cuts) {
       }
     }
   }
+  for (std::size_t b = 0; b < blocks; ++b) EXPECT_EQ(drifted[b], 1) << "block " << b << "'s grains drifted";
 }
 
 TEST(BlockSweep, EveryCutOfUpToTwelveBlocksIntoTwoOrThreeRunsIsSafe) {
@@ -107,6 +135,23 @@ TEST(BlockSweep, OneThreadVisitsEvenBlocksBeforeTheOddOnesBetweenThem) {
     EXPECT_FALSE(v.wait_before || v.wait_after || v.signal);
   }
   EXPECT_EQ(seen, (std::vector<std::uint32_t>{0, 2, 1, 4, 3, 5}));
+}
+
+TEST(BlockSweep, AnOddLastBlockIsVisitedEarlyAndTheNextRunDriftsItsFirstBlock) {
+  // Six blocks cut at 4: the first thread's last block (3) is odd, the second's first (4)
+  // even. The first visits 2, then 3 (waiting for 4, which the second signals first) and
+  // signals; the second drifts block 4 last, once 3 is done.
+  std::vector<BlockVisit> order;
+  block_sweep(0, 4, 6, order);
+  std::vector<std::uint32_t> seen;
+  for (const BlockVisit& v : order) seen.push_back(v.block);
+  EXPECT_EQ(seen, (std::vector<std::uint32_t>{2, 3, 0, 1}));
+  EXPECT_TRUE(order[1].wait_after && order[1].signal && !order[1].wait_before);
+  block_sweep(4, 6, 6, order);
+  ASSERT_EQ(order.size(), 3U);
+  EXPECT_TRUE(order[0].block == 4 && order[0].signal && order[0].pairs);
+  EXPECT_TRUE(order[1].block == 5 && !order[1].signal && order[1].pairs);
+  EXPECT_TRUE(order[2].block == 4 && !order[2].pairs && order[2].wait_before);
 }
 
 }  // namespace
