@@ -125,11 +125,11 @@ class World {
   // more than they save on small scenes. The result is the same either way.
   void set_parallel_minimum(std::size_t items) { parallel_minimum_ = items; }
   static constexpr std::size_t kDefaultParallelMinimum = 1024;
+  bool parallel(std::size_t items) const { return threads_ > 1 && items >= parallel_minimum_; }
   // A 3D world of at least this many grains fetches ahead of the cache what the hardware
   // does not (fetch_ahead_of_cache below); it changes no value. Set lower for tests.
   void set_fetch_ahead_minimum(std::size_t grains) { fetch_ahead_minimum_ = grains; }
   static constexpr std::size_t kFetchAheadGrains = 100000;
-  bool parallel(std::size_t items) const { return threads_ > 1 && items >= parallel_minimum_; }
 
   Energies energies() const;
   double kinetic_energy_per_free_grain() const;

@@ -119,7 +119,8 @@ TEST_P(History, PileStateIsIdenticalForOneTwoAndThreeThreadsAndAfterRestart) {
 }
 
 // Fetching ahead of the cache (on by default only for 3D worlds of 1e5 grains or more)
-// only asks the processor for data early: the state is the same bit for bit with it.
+// only asks the processor for data early: the state is the same bit for bit with it. (A 2D
+// step fetches nothing ahead; there this checks that the setting changes nothing.)
 TEST_P(History, FetchingAheadChangesNothing) {
   const int dim = GetParam();
   for (const int threads : {1, 2}) {
