@@ -5,8 +5,12 @@ namespace pileflow::dem {
 void block_sweep(std::size_t first, std::size_t end, std::size_t blocks, std::vector<BlockVisit>& order) {
   order.clear();
   if (first >= end) return;
+  // Block 0's grains after its own pairs; an odd block's and the next one's after the odd
+  // block, unless the next one is the next run's (its drift entry).
   const auto visit = [&](std::size_t b, bool wait_before, bool wait_after, bool signal) {
-    order.push_back({static_cast<std::uint32_t>(b), wait_before, wait_after, signal, true});
+    const bool odd = b % 2 == 1;
+    order.push_back({static_cast<std::uint32_t>(b), wait_before, wait_after, signal, true, odd || b == 0,
+                     odd && b + 1 < end});
   };
   // The even ends that the neighbours wait for, first.
   const bool last_signals = end < blocks && (end - 1) % 2 == 0;
@@ -29,7 +33,9 @@ void block_sweep(std::size_t first, std::size_t end, std::size_t blocks, std::ve
   }
   if ((end - 1) % 2 == 1 && !hands_over) visit(end - 1, end - 1 == first, false, false);  // the last block of all
   // The drift entry: this run's first block is even and the previous thread's last is odd.
-  if (first > 0 && first % 2 == 0) order.push_back({static_cast<std::uint32_t>(first), true, false, false, false});
+  if (first > 0 && first % 2 == 0) {
+    order.push_back({static_cast<std::uint32_t>(first), true, false, false, false, true, false});
+  }
 }
 
 }  // namespace pileflow::dem

@@ -28,6 +28,9 @@ struct BlockVisit {
   bool wait_after = false;   // wait for block + 1's signal (the next thread's)
   bool signal = false;       // signal once this block's pairs are done
   bool pairs = true;         // false: the drift entry (wait_before, then drift this block)
+  // With drift ahead, afterwards: drift this block's grains, and the next block's.
+  bool drift = false;
+  bool drift_next = false;
 };
 void block_sweep(std::size_t first, std::size_t end, std::size_t blocks, std::vector<BlockVisit>& order);
 

@@ -746,13 +746,8 @@ void World::compute_forces_in(const Law& law, double history_dt, Closing closing
         // An odd block comes after both its even neighbours: its own grains and the next
         // block's have all their contributions now (those of blocks b - 1, b and b, b + 1),
         // and no pair left in this stage reads them. Block 0 has only its own.
-        if (b % 2 == 1) {
-          drift_block(b);
-          // The next block's too, unless it is the next thread's (its drift entry).
-          if (b + 1 < my_blocks.second) drift_block(b + 1);
-        } else if (b == 0) {
-          drift_block(0);
-        }
+        if (visit.drift) drift_block(b);
+        if (visit.drift_next) drift_block(b + 1);
       }
     }
 #pragma omp critical(pileflow_worst_overlap)

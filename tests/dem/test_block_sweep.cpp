@@ -58,7 +58,7 @@ void check_team(const std::vector<std::size_t>& cuts) {
         // The drift entry: last, for an even first block after another thread's run.
         EXPECT_EQ(q + 1, orders[t].size()) << "drift entry for block " << b << " is not last";
         EXPECT_TRUE(b == first && b > 0 && b % 2 == 0) << "drift entry for block " << b;
-        EXPECT_TRUE(v.wait_before && !v.wait_after && !v.signal);
+        EXPECT_TRUE(v.wait_before && !v.wait_after && !v.signal && v.drift && !v.drift_next);
         EXPECT_NE(owner[b - 1], static_cast<int>(t));
         EXPECT_TRUE(signalled[b - 1]) << "drift entry waits for block " << b - 1 << ", which never signals";
         ++drifted[b];
@@ -72,12 +72,18 @@ void check_team(const std::vector<std::size_t>& cuts) {
         }
       }
       waited = waited || v.wait_before || v.wait_after;
-      // Drift ahead: block 0 after its own pairs; after an odd block, its grains and the
-      // next block's if that block is this run's.
-      if (b == 0) ++drifted[0];
-      if (b % 2 == 1) {
+      // Drift ahead: a block's grains once the pairs of both blocks that reach them (b - 1
+      // and b) are done, and only its own thread's. Block 0 has only its own; an odd
+      // block comes after both even neighbours (checked below), so its grains and the next
+      // block's are ready after it.
+      if (v.drift) {
         ++drifted[b];
-        if (b + 1 < end) ++drifted[b + 1];
+        EXPECT_TRUE(b == 0 || b % 2 == 1) << "even block " << b << " drifted after its own pairs only";
+      }
+      if (v.drift_next) {
+        ASSERT_LT(b + 1, end) << "block " << b << " drifts the next run's block";
+        ++drifted[b + 1];
+        EXPECT_LT(position[b + 1], static_cast<int>(q)) << "block " << b + 1 << " drifted before its own pairs";
       }
       if (b % 2 == 0) {
         EXPECT_FALSE(v.wait_before || v.wait_after) << "even block " << b << " waits";
