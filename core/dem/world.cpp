@@ -406,7 +406,7 @@ void World::list_images() {
   }
 }
 
-void World::step_leaving_closing_kick(bool another_follows) {
+std::uint64_t World::step_leaving_closing_kick(bool another_follows, std::uint64_t max_steps) {
   if (!prepared_) prepare();
   const double dt = config_.dt;
   // Velocity Verlet (SPEC §4): half kick, drift (the floor moved to the new time), forces
@@ -426,13 +426,15 @@ void World::step_leaving_closing_kick(bool another_follows) {
   if (images_.empty()) {
     // The blocks hold every grain after a rebuild, which adding a grain requests.
     const bool ahead = another_follows && contacts_.blocks() > 0 && contacts_.block_begin.back() == grains_.size();
-    compute_forces(dt, ahead ? Closing::drift_ahead : Closing::pending);
+    const std::uint64_t taken = ahead ? compute_forces(dt, Closing::drift_ahead, std::max<std::uint64_t>(max_steps, 1))
+                                      : compute_forces(dt, Closing::pending);
     closing_pending_ = !ahead;
     drifted_ahead_ = ahead;
-  } else {
-    // A sector's images fold their torques onto their owners first (fold_images).
-    compute_forces(dt, Closing::torques_and_kick);
+    return taken;
   }
+  // A sector's images fold their torques onto their owners first (fold_images).
+  compute_forces(dt, Closing::torques_and_kick);
+  return 1;
 }
 
 void World::finish_step() {
@@ -463,16 +465,23 @@ void World::step() {
 }
 
 void World::advance_to(double t_end) {
+  // Whether the loop goes on after the step from step count s: time() then, by the same
+  // expression.
+  const auto another_after = [&](std::uint64_t s) {
+    return time_origin_ + static_cast<double>(s + 1) * config_.dt < t_end;
+  };
   while (time() < t_end) {
-    // Whether the loop goes on after this step: time() then, by the same expression.
-    const bool another = time_origin_ + static_cast<double>(steps_ + 1) * config_.dt < t_end;
-    step_leaving_closing_kick(another);
+    // The steps from here that another follows (taken in runs where they can), then the last.
+    std::uint64_t following = 0;
+    while (another_after(steps_ + following)) ++following;
+    while (following > 0) following -= step_leaving_closing_kick(true, following);
+    if (time() < t_end) step_leaving_closing_kick(false);
   }
   finish_step();
 }
 
 void World::advance_steps(std::uint64_t n) {
-  for (std::uint64_t s = 0; s < n; ++s) step_leaving_closing_kick(s + 1 < n);
+  for (std::uint64_t s = 0; s < n;) s += step_leaving_closing_kick(s + 1 < n, n - 1 - s);
   finish_step();
 }
 
@@ -518,31 +527,26 @@ std::pair<std::size_t, std::size_t> World::thread_grains(int thread, int team) c
   return {block_begin[blocks.first], block_begin[blocks.second]};
 }
 
-void World::compute_forces(double history_dt, Closing closing) {
+std::uint64_t World::compute_forces(double history_dt, Closing closing, std::uint64_t max_steps) {
   enter_plane();  // in 2D
   // One force loop per space and law, each compiled with the law's arithmetic inline.
-  const auto force_loop = [&](Closing then) {
-    std::visit(
+  const auto force_loop = [&](Closing then, std::uint64_t evaluations) {
+    return std::visit(
         [&](const auto& law) {
-          if (config_.dimension == 2) {
-            compute_forces_in<Planar>(law, history_dt, then);
-          } else {
-            compute_forces_in<Spatial>(law, history_dt, then);
-          }
+          if (config_.dimension == 2) return compute_forces_in<Planar>(law, history_dt, then, evaluations);
+          return compute_forces_in<Spatial>(law, history_dt, then, evaluations);
         },
         config_.law);
   };
-  if (images_.empty()) {
-    force_loop(closing);
-    return;
-  }
+  if (images_.empty()) return force_loop(closing, max_steps);
   // In a sector the images' torques reach their owners before the kick.
-  force_loop(Closing::torques);
+  force_loop(Closing::torques, 1);
   fold_images(closing == Closing::torques_and_kick);
+  return 1;
 }
 
 template <class S, class Law>
-void World::compute_forces_in(const Law& law, double history_dt, Closing closing) {
+std::uint64_t World::compute_forces_in(const Law& law, double history_dt, Closing closing, std::uint64_t max_steps) {
   const std::size_t pairs = contacts_.size();
   // The plane's copy of the state in 2D (plane_), the grains' own arrays in 3D.
   using Vector = typename S::Vector;
@@ -566,26 +570,31 @@ void World::compute_forces_in(const Law& law, double history_dt, Closing closing
   const double* inv_i = grains_.inverse_inertia.data();
   const double limit = config_.max_overlap_fraction;
   const bool fetch_ahead = fetch_ahead_of_cache();
-  double worst_overlap = 0.0;
-  OverlapExcess excess;
   // With drift_ahead: the next step's first half (kick_drift_and_measure's pass), given to
   // each block's grains once both blocks whose pairs reach them are done; the floor at
   // the next step's time, and the largest displacement and finiteness over all grains.
   const bool ahead = closing == Closing::drift_ahead;
-  const double next_time = time_origin_ + static_cast<double>(steps_ + 1) * config_.dt;
-  const double z_b = ahead ? config_.floor.height(next_time) : 0.0;
-  const double v_b = ahead ? config_.floor.velocity(next_time) : 0.0;
   const bool post = config_.post_radius > 0.0;
-  double max_d2 = 0.0;
-  bool finite = true;
+  // A run of steps (drift_ahead only): each evaluation after the first is that of a step of
+  // its own, taken by the same team of threads without leaving it (a team's start and end
+  // cost more than the barrier between two steps). The run ends early where a step needs a
+  // rebuild (left to the caller) or a value is past its limit (reported below).
+  const std::uint64_t first_step = steps_;
+  const std::uint64_t first_evaluation = force_evaluations_;
+  const double skin = config_.skin;
+  std::uint64_t evaluations = 0;
+  Partial total;
 
   // The hand-off between neighbouring threads (see the stage below): block b's flag holds
-  // this evaluation's number once its pairs are done.
+  // the number of the evaluation whose pairs are done there.
   const std::size_t blocks = contacts_.blocks();
   if (block_done_.size() < blocks + 1) block_done_ = std::vector<BlockFlag>(blocks + 1);
-  const std::uint64_t evaluation = ++force_evaluations_;
   BlockFlag* done = block_done_.data();
   if (sweep_orders_.size() < static_cast<std::size_t>(threads_)) sweep_orders_.resize(static_cast<std::size_t>(threads_));
+  // Each thread's share of the values gathered over the grains and pairs, in two sets
+  // used by turns (a thread may write the next evaluation's while another still reads
+  // this one's), read by every thread after the barrier that ends an evaluation.
+  std::vector<AlignedPartial> partials(2 * static_cast<std::size_t>(threads_));
 
 #pragma omp parallel num_threads(threads_) if (parallel(pairs))
   {
@@ -599,179 +608,206 @@ void World::compute_forces_in(const Law& law, double history_dt, Closing closing
     // ends of the run), it waits for that block's flag, which the other thread sets first
     // thing; no barrier.
     const int me = omp_get_thread_num();
-    const auto my_blocks = thread_blocks(me, omp_get_num_threads());
-    double my_worst_overlap = 0.0;
-    OverlapExcess my_excess;
-    double my_max_d2 = 0.0;
-    bool my_finite = true;
-    const auto drift_block = [&](std::size_t c) {
-      const std::size_t begin = block_begin[c], end = block_begin[c + 1];
-      if constexpr (S::dimension == 2) {
-        kick_drift_grains<2, true, false>(begin, end, half_dt, z_b, v_b, my_max_d2, my_finite);
-      } else if (post) {
-        kick_drift_grains<3, true, true>(begin, end, half_dt, z_b, v_b, my_max_d2, my_finite);
-      } else {
-        kick_drift_grains<3, true, false>(begin, end, half_dt, z_b, v_b, my_max_d2, my_finite);
-      }
-    };
+    const int team = omp_get_num_threads();
+    const auto my_blocks = thread_blocks(me, team);
     std::vector<BlockVisit>& order = sweep_orders_[static_cast<std::size_t>(me)];
     block_sweep(my_blocks.first, my_blocks.second, blocks, order);
-    for (const BlockVisit& visit : order) {
-      const std::size_t b = visit.block;
-      if (!visit.pairs) {
-        // The drift entry: this run's first block, once the previous thread's last is done.
-        if (ahead) {
-          done[b - 1].wait_for(evaluation);
-          drift_block(b);
+    Partial seen;  // this thread's copy of the last evaluation's values
+    for (std::uint64_t e = 0; e < max_steps; ++e) {
+      if (e > 0) {
+        // The step this evaluation belongs to: as step_leaving_closing_kick, the largest free
+        // displacement first, then the step counted unless it needs a rebuild. Every thread
+        // decides alike, from the same values.
+        const double displacement = std::sqrt(seen.max_d2);
+        const bool rebuild = 2.0 * displacement >= skin;
+        if (me == 0) {
+          max_free_displacement_ = displacement;
+          if (!rebuild) ++steps_;
         }
-        continue;
+        if (rebuild) break;
       }
-      if (visit.wait_before) done[b - 1].wait_for(evaluation);
-      if (visit.wait_after) done[b + 1].wait_for(evaluation);
-      // The block's pairs a batch of candidates at a time, in list order: first which
-      // of them touch (no branch per pair: each is written to the batch and only the
-      // touching ones advance it), then the contact law on the touching ones,
-      // a SIMD vector at a time, then each pair's force added to its two grains in list
-      // order, so every grain sums its contributions in the same order at any thread
-      // count.
-      // A touching pair's index, with kTouchedBefore set if it touched at the last evaluation.
-      std::uint32_t touching_pair[kContactBatch];
-      ContactBatchOf<S, Law> batch;
-      double block_worst_overlap = 0.0;
-      const std::uint32_t block_first = pair_begin[block_begin[b]], block_end = pair_begin[block_begin[b + 1]];
-      for (std::uint32_t chunk = block_first; chunk < block_end; chunk += kContactBatch) {
-        const std::uint32_t end = std::min(block_end, chunk + kContactBatch);
-        std::uint32_t touching = 0;
-        for (std::uint32_t p = chunk; p < end; ++p) {
-          const std::uint32_t i = first[p], j = second[p];
-          const Vector r_ij = x[i] - x[j];
-          const double contact_distance = 0.5 * (d[i] + d[j]);
-          const double dist2 = dot(r_ij, r_ij);
-          const std::uint8_t now = dist2 <= contact_distance * contact_distance ? 1U : 0U;
-          if constexpr (S::dimension == 3) {
-            // The partner's velocity and spin, read below if the pair touches: the
-            // partner is often in the next slab of cells, whose grains are not in cache.
-            __builtin_prefetch(&v[j]);
-            __builtin_prefetch(&w[j]);
-            // The spring of the pair a chunk ahead: at a large pile's size the springs
-            // come from main memory, sparsely (only the touching pairs' are read), and
-            // the hardware prefetch lags. One per pair spreads the misses over the chunk
-            // (a burst of the next chunk's lines at once filled the miss queue).
-            __builtin_prefetch(&spring[p + kContactBatch < block_end ? p + kContactBatch : p]);
-          }
-          touching_pair[touching] = p | (in_contact[p] ? ContactList::kTouchedBefore : 0U);
-          in_contact[p] = now;
-          touching += now;
+      const std::uint64_t evaluation = first_evaluation + e + 1;
+      const double next_time = time_origin_ + static_cast<double>(first_step + e + 1) * config_.dt;
+      const double z_b = ahead ? config_.floor.height(next_time) : 0.0;
+      const double v_b = ahead ? config_.floor.velocity(next_time) : 0.0;
+      double my_worst_overlap = 0.0;
+      OverlapExcess my_excess;
+      double my_max_d2 = 0.0;
+      bool my_finite = true;
+      const auto drift_block = [&](std::size_t c) {
+        const std::size_t begin = block_begin[c], end = block_begin[c + 1];
+        if constexpr (S::dimension == 2) {
+          kick_drift_grains<2, true, false>(begin, end, half_dt, z_b, v_b, my_max_d2, my_finite);
+        } else if (post) {
+          kick_drift_grains<3, true, true>(begin, end, half_dt, z_b, v_b, my_max_d2, my_finite);
+        } else {
+          kick_drift_grains<3, true, false>(begin, end, half_dt, z_b, v_b, my_max_d2, my_finite);
         }
-        for (std::uint32_t k = 0; k < touching; ++k) {
-          const std::uint32_t p = touching_pair[k] & ~ContactList::kTouchedBefore;
-          const std::uint32_t i = first[p], j = second[p];
-          if constexpr (S::dimension == 3) {
-            // The partner's force and torque, added to once the batch is evaluated.
-            if (fetch_ahead) {
-              __builtin_prefetch(&f[j], 1);
-              __builtin_prefetch(&t[j], 1);
+      };
+      for (const BlockVisit& visit : order) {
+        const std::size_t b = visit.block;
+        if (!visit.pairs) {
+          // The drift entry: this run's first block, once the previous thread's last is done.
+          if (ahead) {
+            done[b - 1].wait_for(evaluation);
+            drift_block(b);
+          }
+          continue;
+        }
+        if (visit.wait_before) done[b - 1].wait_for(evaluation);
+        if (visit.wait_after) done[b + 1].wait_for(evaluation);
+        // The block's pairs a batch of candidates at a time, in list order: first which
+        // of them touch (no branch per pair: each is written to the batch and only the
+        // touching ones advance it), then the contact law on the touching ones,
+        // a SIMD vector at a time, then each pair's force added to its two grains in list
+        // order, so every grain sums its contributions in the same order at any thread
+        // count.
+        // A touching pair's index, with kTouchedBefore set if it touched at the last evaluation.
+        std::uint32_t touching_pair[kContactBatch];
+        ContactBatchOf<S, Law> batch;
+        double block_worst_overlap = 0.0;
+        const std::uint32_t block_first = pair_begin[block_begin[b]], block_end = pair_begin[block_begin[b + 1]];
+        for (std::uint32_t chunk = block_first; chunk < block_end; chunk += kContactBatch) {
+          const std::uint32_t end = std::min(block_end, chunk + kContactBatch);
+          std::uint32_t touching = 0;
+          for (std::uint32_t p = chunk; p < end; ++p) {
+            const std::uint32_t i = first[p], j = second[p];
+            const Vector r_ij = x[i] - x[j];
+            const double contact_distance = 0.5 * (d[i] + d[j]);
+            const double dist2 = dot(r_ij, r_ij);
+            const std::uint8_t now = dist2 <= contact_distance * contact_distance ? 1U : 0U;
+            if constexpr (S::dimension == 3) {
+              // The partner's velocity and spin, read below if the pair touches: the
+              // partner is often in the next slab of cells, whose grains are not in cache.
+              __builtin_prefetch(&v[j]);
+              __builtin_prefetch(&w[j]);
+              // The spring of the pair a chunk ahead: at a large pile's size the springs
+              // come from main memory, sparsely (only the touching pairs' are read), and
+              // the hardware prefetch lags. One per pair spreads the misses over the chunk
+              // (a burst of the next chunk's lines at once filled the miss queue).
+              __builtin_prefetch(&spring[p + kContactBatch < block_end ? p + kContactBatch : p]);
+            }
+            touching_pair[touching] = p | (in_contact[p] ? ContactList::kTouchedBefore : 0U);
+            in_contact[p] = now;
+            touching += now;
+          }
+          for (std::uint32_t k = 0; k < touching; ++k) {
+            const std::uint32_t p = touching_pair[k] & ~ContactList::kTouchedBefore;
+            const std::uint32_t i = first[p], j = second[p];
+            if constexpr (S::dimension == 3) {
+              // The partner's force and torque, added to once the batch is evaluated.
+              if (fetch_ahead) {
+                __builtin_prefetch(&f[j], 1);
+                __builtin_prefetch(&t[j], 1);
+              }
+            }
+            // The same operations as the candidate loop's, so the same bits, for the few
+            // candidates that touch.
+            const Vector r_ij = x[i] - x[j];
+            batch.rx[k] = r_ij.x;
+            batch.rz[k] = r_ij.z;
+            if constexpr (S::dimension == 3) batch.ry[k] = r_ij.y;
+            batch.dist2[k] = dot(r_ij, r_ij);
+            batch.reach[k] = 0.5 * (d[i] + d[j]);
+            // A contact that has just formed starts from no history (SPEC §3).
+            const Vec3 u = (touching_pair[k] & ContactList::kTouchedBefore) != 0U ? spring[p] : Vec3{};
+            batch.ux[k] = u.x;
+            batch.uz[k] = u.z;
+            const Vector relative_velocity = v[i] - v[j];
+            batch.vx[k] = relative_velocity.x;
+            batch.vz[k] = relative_velocity.z;
+            if constexpr (Law::kPairConstants > 0) {
+              double constants[Law::kPairConstants];
+              law.pair_constants(d[i], d[j], inv_m[i], inv_m[j], constants);
+              for (std::size_t c = 0; c < Law::kPairConstants; ++c) batch.pair[c][k] = constants[c];
+            }
+            if constexpr (S::dimension == 3) {
+              batch.uy[k] = u.y;
+              batch.vy[k] = relative_velocity.y;
+              const Vec3 lever = (0.5 * d[i]) * w[i] + (0.5 * d[j]) * w[j];
+              batch.lx[k] = lever.x;
+              batch.ly[k] = lever.y;
+              batch.lz[k] = lever.z;
+            } else {
+              batch.lever[k] = (0.5 * d[i]) * w[i] + (0.5 * d[j]) * w[j];
             }
           }
-          // The same operations as the candidate loop's, so the same bits, for the few
-          // candidates that touch.
-          const Vector r_ij = x[i] - x[j];
-          batch.rx[k] = r_ij.x;
-          batch.rz[k] = r_ij.z;
-          if constexpr (S::dimension == 3) batch.ry[k] = r_ij.y;
-          batch.dist2[k] = dot(r_ij, r_ij);
-          batch.reach[k] = 0.5 * (d[i] + d[j]);
-          // A contact that has just formed starts from no history (SPEC §3).
-          const Vec3 u = (touching_pair[k] & ContactList::kTouchedBefore) != 0U ? spring[p] : Vec3{};
-          batch.ux[k] = u.x;
-          batch.uz[k] = u.z;
-          const Vector relative_velocity = v[i] - v[j];
-          batch.vx[k] = relative_velocity.x;
-          batch.vz[k] = relative_velocity.z;
-          if constexpr (Law::kPairConstants > 0) {
-            double constants[Law::kPairConstants];
-            law.pair_constants(d[i], d[j], inv_m[i], inv_m[j], constants);
-            for (std::size_t c = 0; c < Law::kPairConstants; ++c) batch.pair[c][k] = constants[c];
-          }
-          if constexpr (S::dimension == 3) {
-            batch.uy[k] = u.y;
-            batch.vy[k] = relative_velocity.y;
-            const Vec3 lever = (0.5 * d[i]) * w[i] + (0.5 * d[j]) * w[j];
-            batch.lx[k] = lever.x;
-            batch.ly[k] = lever.y;
-            batch.lz[k] = lever.z;
-          } else {
-            batch.lever[k] = (0.5 * d[i]) * w[i] + (0.5 * d[j]) * w[j];
+          batch.evaluate(touching, law, dt);
+          for (std::uint32_t k = 0; k < touching; ++k) {
+            const std::uint32_t p = touching_pair[k] & ~ContactList::kTouchedBefore;
+            const std::uint32_t i = first[p], j = second[p];
+            if constexpr (S::dimension == 3) {
+              spring[p] = {batch.ux[k], batch.uy[k], batch.uz[k]};
+              const Vec3 force{batch.fx[k], batch.fy[k], batch.fz[k]};
+              const Vec3 nxf{batch.tx[k], batch.ty[k], batch.tz[k]};
+              f[i] += force;
+              t[i] += nxf;
+              f[j] -= force;
+              t[j] += nxf;
+            } else {
+              spring[p] = {batch.ux[k], 0.0, batch.uz[k]};
+              f[i].x += batch.fx[k];
+              f[i].z += batch.fz[k];
+              t[i] += batch.nxf[k];
+              f[j].x -= batch.fx[k];
+              f[j].z -= batch.fz[k];
+              t[j] += batch.nxf[k];
+            }
+            block_worst_overlap = std::max(block_worst_overlap, batch.overlap[k] / std::min(d[i], d[j]));
           }
         }
-        batch.evaluate(touching, law, dt);
-        for (std::uint32_t k = 0; k < touching; ++k) {
-          const std::uint32_t p = touching_pair[k] & ~ContactList::kTouchedBefore;
-          const std::uint32_t i = first[p], j = second[p];
-          if constexpr (S::dimension == 3) {
-            spring[p] = {batch.ux[k], batch.uy[k], batch.uz[k]};
-            const Vec3 force{batch.fx[k], batch.fy[k], batch.fz[k]};
-            const Vec3 nxf{batch.tx[k], batch.ty[k], batch.tz[k]};
-            f[i] += force;
-            t[i] += nxf;
-            f[j] -= force;
-            t[j] += nxf;
-          } else {
-            spring[p] = {batch.ux[k], 0.0, batch.uz[k]};
-            f[i].x += batch.fx[k];
-            f[i].z += batch.fz[k];
-            t[i] += batch.nxf[k];
-            f[j].x -= batch.fx[k];
-            f[j].z -= batch.fz[k];
-            t[j] += batch.nxf[k];
-          }
-          block_worst_overlap = std::max(block_worst_overlap, batch.overlap[k] / std::min(d[i], d[j]));
-        }
-      }
-      if (!(block_worst_overlap <= limit)) {
-        // Rare: the block's first pair past the limit, from the positions (not moved yet).
-        for (std::uint32_t p = block_first; p < block_end && p < my_excess.pair; ++p) {
-          const std::uint32_t i = first[p], j = second[p];
-          const Vector r_ij = x[i] - x[j];
-          const double fraction = (0.5 * (d[i] + d[j]) - std::sqrt(dot(r_ij, r_ij))) / std::min(d[i], d[j]);
-          if (!(fraction <= limit)) {
-            my_excess = {p, fraction};
-            break;
+        if (!(block_worst_overlap <= limit)) {
+          // Rare: the block's first pair past the limit, from the positions (not moved yet).
+          for (std::uint32_t p = block_first; p < block_end && p < my_excess.pair; ++p) {
+            const std::uint32_t i = first[p], j = second[p];
+            const Vector r_ij = x[i] - x[j];
+            const double fraction = (0.5 * (d[i] + d[j]) - std::sqrt(dot(r_ij, r_ij))) / std::min(d[i], d[j]);
+            if (!(fraction <= limit)) {
+              my_excess = {p, fraction};
+              break;
+            }
           }
         }
+        my_worst_overlap = std::max(my_worst_overlap, block_worst_overlap);
+        if (visit.signal) done[b].set(evaluation);
+        if (ahead) {
+          // An odd block comes after both its even neighbours: its own grains and the next
+          // block's have all their contributions now (those of blocks b - 1, b and b, b + 1),
+          // and no pair left in this stage reads them. Block 0 has only its own.
+          if (visit.drift) drift_block(b);
+          if (visit.drift_next) drift_block(b + 1);
+        }
       }
-      my_worst_overlap = std::max(my_worst_overlap, block_worst_overlap);
-      if (visit.signal) done[b].set(evaluation);
-      if (ahead) {
-        // An odd block comes after both its even neighbours: its own grains and the next
-        // block's have all their contributions now (those of blocks b - 1, b and b, b + 1),
-        // and no pair left in this stage reads them. Block 0 has only its own.
-        if (visit.drift) drift_block(b);
-        if (visit.drift_next) drift_block(b + 1);
-      }
-    }
-#pragma omp critical(pileflow_worst_overlap)
-    {
-      worst_overlap = std::max(worst_overlap, my_worst_overlap);
-      if (my_excess.pair < excess.pair) excess = my_excess;
-      max_d2 = std::max(max_d2, my_max_d2);
-      finite = finite && my_finite;
-    }
-    if (closing == Closing::torques || closing == Closing::torques_and_kick) {
+      // The evaluation ends at a barrier: the next step's decision (whether it needs a
+      // rebuild) takes every thread's share, and its pairs read grains that the
+      // neighbouring thread moved.
+      AlignedPartial* const set = partials.data() + (e & 1U) * static_cast<std::size_t>(threads_);
+      set[me].partial = {my_worst_overlap, my_excess, my_max_d2, my_finite};
 #pragma omp barrier
-      // Stage: torques, T_k = -(d_k/2) n x F_t for both grains of a pair (SPEC §3), and
-      // the closing half kick of the step, over this thread's grains.
-      const auto my_grains = thread_grains(omp_get_thread_num(), omp_get_num_threads());
-      for (std::size_t i = my_grains.first; i < my_grains.second; ++i) {
-        close_step(v[i], w[i], f[i], t[i], d[i], kick && inv_m[i] != 0.0, half_dt * inv_m[i], half_dt * inv_i[i]);
+      seen = Partial{};
+      for (int other = 0; other < team; ++other) seen.add(set[other].partial);
+      if (me == 0) {
+        total = seen;
+        evaluations = e + 1;
       }
+      if (closing == Closing::torques || closing == Closing::torques_and_kick) {
+        // Stage: torques, T_k = -(d_k/2) n x F_t for both grains of a pair (SPEC §3), and
+        // the closing half kick of the step, over this thread's grains.
+        const auto my_grains = thread_grains(omp_get_thread_num(), omp_get_num_threads());
+        for (std::size_t i = my_grains.first; i < my_grains.second; ++i) {
+          close_step(v[i], w[i], f[i], t[i], d[i], kick && inv_m[i] != 0.0, half_dt * inv_m[i], half_dt * inv_i[i]);
+        }
+      }
+      if (!(seen.worst_overlap <= limit) || (ahead && !seen.finite)) break;
     }
   }
-  if (!(worst_overlap <= limit)) report_overlap(excess);
+  force_evaluations_ = first_evaluation + evaluations;
+  if (!(total.worst_overlap <= limit)) report_overlap(total.excess);
   if (ahead) {
-    if (!finite) check_finite();
-    max_free_displacement_ = std::sqrt(max_d2);
+    if (!total.finite) check_finite();
+    max_free_displacement_ = std::sqrt(total.max_d2);
   }
+  return evaluations;
 }
 
 void World::check_finite() const {

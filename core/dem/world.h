@@ -7,6 +7,7 @@
 // force to both grains at once, and every grain receives its contributions in the same
 // order whatever the number of threads (each odd slab after its even neighbours,
 // block_sweep.h).
+#include <algorithm>
 #include <atomic>
 #include <cstdint>
 #include <limits>
@@ -158,7 +159,9 @@ class World {
   // left to the next step's first pass or to finish_step(): closing_pending_ says so. With
   // another_follows (the caller takes another step at once, and no sector), the force
   // stage gives it and the next step's first half itself: drifted_ahead_ says so.
-  void step_leaving_closing_kick(bool another_follows);
+  // Where the force stage drifts ahead, up to max_steps such steps, each with another
+  // following, in one run (compute_forces). The number of steps taken: at least one.
+  std::uint64_t step_leaving_closing_kick(bool another_follows, std::uint64_t max_steps = 1);
   // The closing half kick left pending, if any: the state of a completed step.
   void finish_step();
   // The first half of a step: the previous step's pending closing kick (torques, half
@@ -182,9 +185,12 @@ class World {
   // step's second half kick; or, pending, leave both to the next pass over the grains;
   // or, with the next step's first half, do that pass block by block (drift_ahead).
   enum class Closing { torques, torques_and_kick, pending, drift_ahead };
-  void compute_forces(double history_dt, Closing closing);
+  // With drift_ahead, a run of up to max_steps evaluations, one per step (the first for the
+  // step under way) in one team of threads; the number done (fewer where a step after the
+  // first needs a rebuild or a value is past its limit).
+  std::uint64_t compute_forces(double history_dt, Closing closing, std::uint64_t max_steps = 1);
   template <class S, class Law>
-  void compute_forces_in(const Law& law, double history_dt, Closing closing);
+  std::uint64_t compute_forces_in(const Law& law, double history_dt, Closing closing, std::uint64_t max_steps);
   // Thread `thread` of a team of `team` works on a contiguous run of blocks with about
   // equal pair counts, and on their grains (all grains split evenly before the first list).
   std::pair<std::size_t, std::size_t> thread_blocks(int thread, int team) const;
@@ -204,6 +210,25 @@ class World {
     double fraction = 0.0;
   };
   [[noreturn]] void report_overlap(const OverlapExcess& excess) const;
+  // What the force stage gathers over the grains and pairs, a thread's share or all of it:
+  // the largest overlap and the first pair past the limit, the largest squared free
+  // displacement and whether every value was finite. Each is a maximum, a first or an
+  // "and", so the whole does not depend on how the threads shared the work.
+  struct Partial {
+    double worst_overlap = 0.0;
+    OverlapExcess excess;
+    double max_d2 = 0.0;
+    bool finite = true;
+    void add(const Partial& other) {
+      worst_overlap = std::max(worst_overlap, other.worst_overlap);
+      if (other.excess.pair < excess.pair) excess = other.excess;
+      max_d2 = std::max(max_d2, other.max_d2);
+      finite = finite && other.finite;
+    }
+  };
+  struct alignas(64) AlignedPartial {
+    Partial partial;  // one cache line per thread
+  };
   // Sector: the images placed from their owners; their forces and torques rotated back
   // onto the owners, then the closing half kick (with then_kick); the post's push on grain i.
   void place_images();

@@ -139,7 +139,8 @@ TEST_P(History, FetchingAheadChangesNothing) {
 // and torques included (the next step and a checkpoint start from them).
 TEST_P(History, AdvancingGivesTheStateOfSingleSteps) {
   const int dim = GetParam();
-  for (const int threads : {1, 2}) {
+  // Advancing takes the steps between two rebuilds in one team of threads.
+  for (const int threads : {1, 2, 3}) {
     World single = vibrating_pile(dim, threads);
     World advanced = vibrating_pile(dim, threads);
     World to_time = vibrating_pile(dim, threads);
@@ -235,29 +236,37 @@ TEST_P(History, BlowUpNamesStepGrainAndQuantity) {
   const int dim = GetParam();
   // A very soft contact hit hard: the overlap passes the limit.
   WorldConfig cfg = testing::config(dim, 1e2, 2.0 / 7.0, 0.8, 0.8, 20.0);
-  World w(cfg);
-  w.add_grain({-1.05, 0, 0}, {50.0, 0, 0}, {}, 1.0, GrainKind::free);
-  w.add_grain({0, 0, 0}, {}, {}, 1.0, GrainKind::free);
-  std::string advanced_what;
-  try {
-    w.advance_to(1.0);
-    FAIL() << "no blow-up reported";
-  } catch (const BlowUp& e) {
-    advanced_what = e.what();
-    EXPECT_NE(advanced_what.find("step"), std::string::npos);
-    EXPECT_NE(advanced_what.find("grain"), std::string::npos);
-    EXPECT_NE(advanced_what.find("overlap"), std::string::npos);
-  }
-  // Stepped one step at a time (no next half step run within the force stage), the same
-  // report at the same step.
-  World single(cfg);
-  single.add_grain({-1.05, 0, 0}, {50.0, 0, 0}, {}, 1.0, GrainKind::free);
-  single.add_grain({0, 0, 0}, {}, {}, 1.0, GrainKind::free);
+  const auto collision = [&](int threads) {
+    World w(cfg, threads);
+    w.set_parallel_minimum(0);  // thread even one pair
+    w.add_grain({-1.05, 0, 0}, {50.0, 0, 0}, {}, 1.0, GrainKind::free);
+    w.add_grain({0, 0, 0}, {}, {}, 1.0, GrainKind::free);
+    return w;
+  };
+  // Stepped one step at a time (no next half step run within the force stage, no run of
+  // steps in one team of threads).
+  World single = collision(1);
+  std::string single_what;
   try {
     while (single.time() < 1.0) single.step();
     FAIL() << "no blow-up reported stepping one step at a time";
   } catch (const BlowUp& e) {
-    EXPECT_EQ(std::string(e.what()), advanced_what);
+    single_what = e.what();
+    EXPECT_NE(single_what.find("step"), std::string::npos);
+    EXPECT_NE(single_what.find("grain"), std::string::npos);
+    EXPECT_NE(single_what.find("overlap"), std::string::npos);
+  }
+  // Advanced, on one thread and on two: the same report at the same step, and the world
+  // left at that step.
+  for (const int threads : {1, 2}) {
+    World w = collision(threads);
+    try {
+      w.advance_to(1.0);
+      FAIL() << "no blow-up reported on " << threads << " threads";
+    } catch (const BlowUp& e) {
+      EXPECT_EQ(std::string(e.what()), single_what) << threads << " threads";
+      EXPECT_EQ(w.steps(), single.steps()) << threads << " threads";
+    }
   }
   World nan_world(cfg);
   nan_world.add_grain({0, 0, 0}, {std::nan(""), 0, 0}, {}, 1.0, GrainKind::free);
@@ -267,6 +276,45 @@ TEST_P(History, BlowUpNamesStepGrainAndQuantity) {
   } catch (const BlowUp& e) {
     EXPECT_NE(std::string(e.what()).find("not finite"), std::string::npos);
     EXPECT_EQ(e.grain_id(), 0U);
+  }
+}
+
+// A blow-up many steps after the last rebuild, where advancing takes the steps in one
+// run of the force stage (World::compute_forces): reported at its own step, with the
+// same words, on one thread and on two, as stepping one step at a time reports it. A
+// grain set down on a fixed one under gravity; its overlap would pass 0.01 d at rest and
+// about twice that at the first compression, beyond the limit of 0.015 set here.
+TEST_P(History, BlowUpWithinARunOfStepsIsReportedAtItsStep) {
+  const int dim = GetParam();
+  WorldConfig cfg = testing::config(dim, 1e2, 2.0 / 7.0, 0.8, 0.8, 20.0, 1.0);
+  cfg.max_overlap_fraction = 0.015;
+  const auto landing = [&](int threads) {
+    World w(cfg, threads);
+    w.set_parallel_minimum(0);  // thread even one pair
+    w.add_grain({0, 0, -50.0}, {}, {}, 100.0, GrainKind::floor);
+    w.add_grain({0, 0, 0.5}, {}, {}, 1.0, GrainKind::free);
+    return w;
+  };
+  World single = landing(1);
+  std::string single_what;
+  try {
+    while (single.time() < 1.0) single.step();
+    FAIL() << "no blow-up reported stepping one step at a time";
+  } catch (const BlowUp& e) {
+    single_what = e.what();
+    EXPECT_NE(single_what.find("overlap"), std::string::npos) << single_what;
+  }
+  EXPECT_EQ(single.neighbour_rebuilds(), 1U) << "the blow-up must come between rebuilds";
+  EXPECT_GT(single.steps(), 5U);
+  for (const int threads : {1, 2}) {
+    World w = landing(threads);
+    try {
+      w.advance_to(1.0);
+      FAIL() << "no blow-up reported on " << threads << " threads";
+    } catch (const BlowUp& e) {
+      EXPECT_EQ(std::string(e.what()), single_what) << threads << " threads";
+      EXPECT_EQ(w.steps(), single.steps()) << threads << " threads";
+    }
   }
 }
 
