@@ -593,8 +593,8 @@ std::uint64_t World::compute_forces_in(const Law& law, double history_dt, Closin
   if (sweep_orders_.size() < static_cast<std::size_t>(threads_)) sweep_orders_.resize(static_cast<std::size_t>(threads_));
   // Each thread's share of the values gathered over the grains and pairs, in two sets
   // used by turns (a thread may write the next evaluation's while another still reads
-  // this one's), read by every thread after the barrier that ends an evaluation.
-  std::vector<AlignedPartial> partials(2 * static_cast<std::size_t>(threads_));
+  // this one's), read by every thread at the end of an evaluation (below).
+  std::vector<SharedPartial> partials(2 * static_cast<std::size_t>(threads_));
 
 #pragma omp parallel num_threads(threads_) if (parallel(pairs))
   {
@@ -778,14 +778,20 @@ std::uint64_t World::compute_forces_in(const Law& law, double history_dt, Closin
           if (visit.drift_next) drift_block(b + 1);
         }
       }
-      // The evaluation ends at a barrier: the next step's decision (whether it needs a
+      // The evaluation ends as at a barrier: the next step's decision (whether it needs a
       // rebuild) takes every thread's share, and its pairs read grains that the
-      // neighbouring thread moved.
-      AlignedPartial* const set = partials.data() + (e & 1U) * static_cast<std::size_t>(threads_);
+      // neighbouring thread moved. Each thread leaves its share and flags it; each waits
+      // for every flag (what is written before a flag is set is seen after it is seen).
+      // That is one cache line from each thread to each other, where a barrier of the
+      // runtime took about three times as long here (bench/RESULTS.md).
+      SharedPartial* const set = partials.data() + (e & 1U) * static_cast<std::size_t>(threads_);
       set[me].partial = {my_worst_overlap, my_excess, my_max_d2, my_finite};
-#pragma omp barrier
+      set[me].ready.set(evaluation);
       seen = Partial{};
-      for (int other = 0; other < team; ++other) seen.add(set[other].partial);
+      for (int other = 0; other < team; ++other) {
+        set[other].ready.wait_for(evaluation);
+        seen.add(set[other].partial);
+      }
       if (me == 0) {
         total = seen;
         evaluations = e + 1;

@@ -226,9 +226,6 @@ class World {
       finite = finite && other.finite;
     }
   };
-  struct alignas(64) AlignedPartial {
-    Partial partial;  // one cache line per thread
-  };
   // Sector: the images placed from their owners; their forces and torques rotated back
   // onto the owners, then the closing half kick (with then_kick); the post's push on grain i.
   void place_images();
@@ -253,6 +250,12 @@ class World {
     BlockFlag& operator=(const BlockFlag&) { return *this; }
     void set(std::uint64_t n) { evaluation.store(n, std::memory_order_release); }
     void wait_for(std::uint64_t n) const;
+  };
+  // A thread's share of a force evaluation as it leaves it for the others: ready holds
+  // the number of the evaluation whose share partial is.
+  struct SharedPartial {
+    BlockFlag ready;
+    Partial partial;
   };
 
   // The rotation by +sector_angle (the identity without a sector).
