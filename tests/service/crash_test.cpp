@@ -9,7 +9,10 @@
 namespace pileflow::testing {
 namespace {
 
-const std::vector<std::string> kSpec = {"--preset", "small-2d", "--set", "duration_s=0.8", "--set",
+// Long enough that the job is still running when the daemon is stopped after a
+// checkpoint: the event is polled every 100 ms, and a whole job of 0.8 s took 0.64 s of
+// wall time here, so it could end before the stop came.
+const std::vector<std::string> kSpec = {"--preset", "small-2d", "--set", "duration_s=5", "--set",
                                         "checkpoint_every_s=0.3"};
 
 std::vector<std::string> submit_args(bool force) {

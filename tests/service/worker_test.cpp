@@ -112,7 +112,10 @@ TEST(Workers, SigtermWhileAPullWorkerWaitsForAnAnswerStopsItCleanly) {
 }
 
 TEST(Workers, AWorkerGivenUpIsRefusedAndItsJobResumesElsewhere) {
-  const std::vector<std::string> sets = {"duration_s=0.8", "checkpoint_every_s=0.3"};
+  // Long enough that the worker is still stepping when it is stopped after its first
+  // checkpoint: the event is polled every 100 ms, and a whole job of 0.8 s took 0.64 s of
+  // wall time here, so it could end before the stop came.
+  const std::vector<std::string> sets = {"duration_s=5", "checkpoint_every_s=0.3"};
   const std::string reference = local_state_hash(sets);
   TempDir dir;
   // No local executor: only remote workers run jobs; a worker unheard for 3 s is given up.
