@@ -232,6 +232,33 @@ TEST_P(History, ContactRangePastThePairsIsRefused) {
   }
 }
 
+// A world's blow-up, stepped to t = 1 one step at a time (no next half step within the
+// force stage, no run of steps in one team of threads): its report ("" if none).
+std::string blow_up_stepping(World& w) {
+  try {
+    while (w.time() < 1.0) w.step();
+  } catch (const BlowUp& e) {
+    return e.what();
+  }
+  return "";
+}
+
+// The same world advanced to t = 1 on one thread and on two must blow up with the same
+// report, and be left at the same step.
+template <class Make>
+void expect_the_same_blow_up_advancing(const Make& make, const std::string& report, std::uint64_t step) {
+  for (const int threads : {1, 2}) {
+    World w = make(threads);
+    try {
+      w.advance_to(1.0);
+      ADD_FAILURE() << "no blow-up reported on " << threads << " threads";
+    } catch (const BlowUp& e) {
+      EXPECT_EQ(std::string(e.what()), report) << threads << " threads";
+      EXPECT_EQ(w.steps(), step) << threads << " threads";
+    }
+  }
+}
+
 TEST_P(History, BlowUpNamesStepGrainAndQuantity) {
   const int dim = GetParam();
   // A very soft contact hit hard: the overlap passes the limit.
@@ -243,31 +270,12 @@ TEST_P(History, BlowUpNamesStepGrainAndQuantity) {
     w.add_grain({0, 0, 0}, {}, {}, 1.0, GrainKind::free);
     return w;
   };
-  // Stepped one step at a time (no next half step run within the force stage, no run of
-  // steps in one team of threads).
   World single = collision(1);
-  std::string single_what;
-  try {
-    while (single.time() < 1.0) single.step();
-    FAIL() << "no blow-up reported stepping one step at a time";
-  } catch (const BlowUp& e) {
-    single_what = e.what();
-    EXPECT_NE(single_what.find("step"), std::string::npos);
-    EXPECT_NE(single_what.find("grain"), std::string::npos);
-    EXPECT_NE(single_what.find("overlap"), std::string::npos);
-  }
-  // Advanced, on one thread and on two: the same report at the same step, and the world
-  // left at that step.
-  for (const int threads : {1, 2}) {
-    World w = collision(threads);
-    try {
-      w.advance_to(1.0);
-      FAIL() << "no blow-up reported on " << threads << " threads";
-    } catch (const BlowUp& e) {
-      EXPECT_EQ(std::string(e.what()), single_what) << threads << " threads";
-      EXPECT_EQ(w.steps(), single.steps()) << threads << " threads";
-    }
-  }
+  const std::string report = blow_up_stepping(single);
+  EXPECT_NE(report.find("step"), std::string::npos) << report;
+  EXPECT_NE(report.find("grain"), std::string::npos) << report;
+  EXPECT_NE(report.find("overlap"), std::string::npos) << report;
+  expect_the_same_blow_up_advancing(collision, report, single.steps());
   World nan_world(cfg);
   nan_world.add_grain({0, 0, 0}, {std::nan(""), 0, 0}, {}, 1.0, GrainKind::free);
   try {
@@ -296,26 +304,11 @@ TEST_P(History, BlowUpWithinARunOfStepsIsReportedAtItsStep) {
     return w;
   };
   World single = landing(1);
-  std::string single_what;
-  try {
-    while (single.time() < 1.0) single.step();
-    FAIL() << "no blow-up reported stepping one step at a time";
-  } catch (const BlowUp& e) {
-    single_what = e.what();
-    EXPECT_NE(single_what.find("overlap"), std::string::npos) << single_what;
-  }
+  const std::string report = blow_up_stepping(single);
+  EXPECT_NE(report.find("overlap"), std::string::npos) << report;
   EXPECT_EQ(single.neighbour_rebuilds(), 1U) << "the blow-up must come between rebuilds";
   EXPECT_GT(single.steps(), 5U);
-  for (const int threads : {1, 2}) {
-    World w = landing(threads);
-    try {
-      w.advance_to(1.0);
-      FAIL() << "no blow-up reported on " << threads << " threads";
-    } catch (const BlowUp& e) {
-      EXPECT_EQ(std::string(e.what()), single_what) << threads << " threads";
-      EXPECT_EQ(w.steps(), single.steps()) << threads << " threads";
-    }
-  }
+  expect_the_same_blow_up_advancing(landing, report, single.steps());
 }
 
 INSTANTIATE_TEST_SUITE_P(Dimensions, History, ::testing::Values(2, 3),
