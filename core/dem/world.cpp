@@ -420,9 +420,7 @@ std::uint64_t World::step_leaving_closing_kick(bool another_follows, std::uint64
     kick_drift_and_measure(0.5 * dt, time_origin_ + static_cast<double>(steps_ + 1) * dt);
   }
   ++steps_;
-  // Two free grains approach by at most twice the largest free displacement since the
-  // list was built; pairs with a floor grain carry the floor's excursion in their skin.
-  if (rebuild_requested_ || 2.0 * max_free_displacement_ >= config_.skin) rebuild_neighbours();
+  if (rebuild_requested_ || needs_rebuild(max_free_displacement_)) rebuild_neighbours();
   if (images_.empty()) {
     // The blocks hold every grain after a rebuild, which adding a grain requests.
     const bool ahead = another_follows && contacts_.blocks() > 0 && contacts_.block_begin.back() == grains_.size();
@@ -581,7 +579,6 @@ std::uint64_t World::compute_forces_in(const Law& law, double history_dt, Closin
   // rebuild (left to the caller) or a value is past its limit (reported below).
   const std::uint64_t first_step = steps_;
   const std::uint64_t first_evaluation = force_evaluations_;
-  const double skin = config_.skin;
   std::uint64_t evaluations = 0;
   Partial total;
 
@@ -593,8 +590,11 @@ std::uint64_t World::compute_forces_in(const Law& law, double history_dt, Closin
   if (sweep_orders_.size() < static_cast<std::size_t>(threads_)) sweep_orders_.resize(static_cast<std::size_t>(threads_));
   // Each thread's share of the values gathered over the grains and pairs, in two sets
   // used by turns (a thread may write the next evaluation's while another still reads
-  // this one's), read by every thread at the end of an evaluation (below).
-  std::vector<SharedPartial> partials(2 * static_cast<std::size_t>(threads_));
+  // this one's), read by every thread at the end of an evaluation (below). Kept from one
+  // call to the next: a share's flag holds an evaluation's number, which never repeats.
+  if (shares_.size() < 2 * static_cast<std::size_t>(threads_)) {
+    shares_ = std::vector<SharedPartial>(2 * static_cast<std::size_t>(threads_));
+  }
 
 #pragma omp parallel num_threads(threads_) if (parallel(pairs))
   {
@@ -619,7 +619,7 @@ std::uint64_t World::compute_forces_in(const Law& law, double history_dt, Closin
         // displacement first, then the step counted unless it needs a rebuild. Every thread
         // decides alike, from the same values.
         const double displacement = std::sqrt(seen.max_d2);
-        const bool rebuild = 2.0 * displacement >= skin;
+        const bool rebuild = needs_rebuild(displacement);
         if (me == 0) {
           max_free_displacement_ = displacement;
           if (!rebuild) ++steps_;
@@ -782,9 +782,9 @@ std::uint64_t World::compute_forces_in(const Law& law, double history_dt, Closin
       // rebuild) takes every thread's share, and its pairs read grains that the
       // neighbouring thread moved. Each thread leaves its share and flags it; each waits
       // for every flag (what is written before a flag is set is seen after it is seen).
-      // That is one cache line from each thread to each other, where a barrier of the
+      // That is two cache lines from each thread to each other, where a barrier of the
       // runtime took about three times as long here (bench/RESULTS.md).
-      SharedPartial* const set = partials.data() + (e & 1U) * static_cast<std::size_t>(threads_);
+      SharedPartial* const set = shares_.data() + (e & 1U) * static_cast<std::size_t>(threads_);
       set[me].partial = {my_worst_overlap, my_excess, my_max_d2, my_finite};
       set[me].ready.set(evaluation);
       seen = Partial{};
@@ -799,7 +799,7 @@ std::uint64_t World::compute_forces_in(const Law& law, double history_dt, Closin
       if (closing == Closing::torques || closing == Closing::torques_and_kick) {
         // Stage: torques, T_k = -(d_k/2) n x F_t for both grains of a pair (SPEC §3), and
         // the closing half kick of the step, over this thread's grains.
-        const auto my_grains = thread_grains(omp_get_thread_num(), omp_get_num_threads());
+        const auto my_grains = thread_grains(me, team);
         for (std::size_t i = my_grains.first; i < my_grains.second; ++i) {
           close_step(v[i], w[i], f[i], t[i], d[i], kick && inv_m[i] != 0.0, half_dt * inv_m[i], half_dt * inv_i[i]);
         }

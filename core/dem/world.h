@@ -239,6 +239,10 @@ class World {
   }
   Vec3 post_force(std::size_t i) const;
   void list_images();
+  // Whether the list must be rebuilt after the free grains moved this far at most since it
+  // was built: two free grains approach by at most twice that, and pairs with a floor
+  // grain carry the floor's excursion in their skin.
+  bool needs_rebuild(double max_free_displacement) const { return 2.0 * max_free_displacement >= config_.skin; }
 
   // A flag per block for the force stage's hand-off between neighbouring threads: it
   // holds the number of the force evaluation whose pairs in that block are done. One
@@ -318,6 +322,7 @@ class World {
   double max_free_displacement_ = 0.0;
   std::vector<BlockFlag> block_done_;
   std::vector<std::vector<BlockVisit>> sweep_orders_;  // each thread's, in the force stage
+  std::vector<SharedPartial> shares_;                  // two per thread, in the force stage
   std::uint64_t force_evaluations_ = 0;
   PlanarGrains plane_;
   bool plane_current_ = false;  // plane_ holds the state and grains_ lags behind it
