@@ -8,12 +8,17 @@
 // and the memory is the same, on 4 KiB pages). Smaller blocks come from std::allocator.
 // The values stored are the same either way: only the page size changes.
 #include <sys/mman.h>
+#ifdef __GLIBC__
+#include <malloc.h>
+#endif
 
 #include <cstddef>
 #include <cstdlib>
 #include <limits>
 #include <memory>
 #include <new>
+#include <type_traits>
+#include <utility>
 #include <vector>
 
 namespace pileflow::dem {
@@ -52,5 +57,41 @@ struct HugePageAllocator {
 // A per-grain or per-pair array of the world.
 template <class T>
 using Array = std::vector<T, HugePageAllocator<T>>;
+
+// The same allocator, but an element made without a value (resize, or the constructor that
+// takes a count) is left as the memory was: not zeroed. For arrays whose every element is
+// written before it is read, by the threads that use them: the contact list and the
+// rebuild's scratch arrays, some of them tens of MB at the paper-3d scale, where zeroing
+// on one thread cost more than filling them. Elements given a value are made as usual.
+template <class T>
+struct UnfilledHugePageAllocator : HugePageAllocator<T> {
+  static_assert(std::is_trivially_copyable_v<T> && std::is_trivially_destructible_v<T>,
+                "only elements that a copy of their bytes makes may be left unfilled");
+  template <class U>
+  struct rebind {
+    using other = UnfilledHugePageAllocator<U>;
+  };
+  UnfilledHugePageAllocator() noexcept = default;
+  template <class U>
+  UnfilledHugePageAllocator(const UnfilledHugePageAllocator<U>& /*other*/) noexcept {}
+
+  template <class U>
+  void construct(U* /*p*/) noexcept {}
+  template <class U, class... Args>
+  void construct(U* p, Args&&... args) {
+    ::new (static_cast<void*>(p)) U(std::forward<Args>(args)...);
+  }
+};
+
+template <class T>
+using UnfilledArray = std::vector<T, UnfilledHugePageAllocator<T>>;
+
+// Gives the free memory of every heap of the process back to the system (where the C
+// library can: glibc's malloc_trim; elsewhere nothing).
+inline void return_free_heap_memory() {
+#ifdef __GLIBC__
+  (void)malloc_trim(0);
+#endif
+}
 
 }  // namespace pileflow::dem

@@ -49,6 +49,12 @@ constexpr auto kPackedLanes = [] {
   return table;
 }();
 
+// Thread t's share [begin, end) of n items split evenly over a team.
+std::pair<std::size_t, std::size_t> even_share(std::size_t n, int t, int team) {
+  const auto parts = static_cast<std::size_t>(team);
+  return {n * static_cast<std::size_t>(t) / parts, n * static_cast<std::size_t>(t + 1) / parts};
+}
+
 // A position in the grid's coordinates (a plane copy's has y = 0).
 inline Vec3 spatial(const Vec3& x) { return x; }
 inline Vec3 spatial(const Vec2& x) { return {x.x, 0.0, x.z}; }
@@ -58,6 +64,7 @@ inline Vec3 spatial(const Vec2& x) { return {x.x, 0.0, x.z}; }
 void World::rebuild_neighbours() {
   if (plane_current_) rebuild_neighbours_in<true>();
   else rebuild_neighbours_in<false>();
+  if (grains_.size() >= kReturnMemoryGrains) return_free_heap_memory();
 }
 
 template <bool InPlane>
@@ -85,9 +92,11 @@ void World::rebuild_neighbours_in() {
 
   // The touching pairs' springs, before indices change. Without a sector, by the grains'
   // old indices: each is found again in the new list through the grains' new indices.
-  // Every pair is written and only a touching one advances the count (no branch per pair:
-  // about a third touch, which a branch mispredicts).
-  std::vector<CarriedSpring> carried;
+  // They are written in segments, one per thread of the pass below, each in list order
+  // and followed by one spare entry (see there); segment s is [carried_begin[s],
+  // carried_begin[s + 1] - 1).
+  UnfilledArray<CarriedSpring> carried;
+  std::vector<std::size_t> carried_begin;
   // In a sector, by grain id, since the images are made anew: grouped by their low id
   // (counting sort; within a group in list order), the ones whose low id is a are
   // [history_begin[a], history_begin[a + 1]), a few at most. An image has its owner's id;
@@ -96,17 +105,7 @@ void World::rebuild_neighbours_in() {
   // back through a face.
   std::vector<std::uint32_t> history_begin;
   std::vector<HistoryEntry> history;
-  if (!sector) {
-    std::size_t touching = 0;
-    for (std::size_t p = 0; p < contacts_.size(); ++p) touching += contacts_.touching[p];
-    carried.resize(touching + 1);
-    std::size_t k = 0;
-    for (std::size_t p = 0; p < contacts_.size(); ++p) {
-      carried[k] = CarriedSpring{contacts_.first[p], contacts_.second[p], contacts_.spring[p]};
-      k += contacts_.touching[p];
-    }
-    carried.resize(touching);
-  } else {
+  if (sector) {
     history_begin.assign(next_id_ + 2, 0);
     for (std::size_t p = 0; p < contacts_.size(); ++p) {
       if (!contacts_.touching[p]) continue;
@@ -127,38 +126,98 @@ void World::rebuild_neighbours_in() {
       history[history_begin[std::min(a, b) + 1]++] = HistoryEntry{std::min(a, b), std::max(a, b), u};
     }
   }
-  // The old list is not needed past this point: free it before the new one is built, so
-  // that the two are never held at once (the rebuild's peak memory).
-  const std::size_t pairs_before = contacts_.size();
-  contacts_ = ContactList{};
 
   // Removal: grains below the floor top beyond the disk edge, grains under the floor
-  // (removal_depth), and requested ones.
+  // (removal_depth), and requested ones. Each thread of the pass marks its share of the
+  // grains (the force stage's share, which its cache holds), lists the ones it removes,
+  // and (without a sector, where the grains do not move before the grid) takes the extent
+  // of the ones it keeps; the lists and extents are then joined in grain order.
   std::sort(pending_removal_.begin(), pending_removal_.end());
   const std::size_t n_all = grains_.size();
   std::vector<std::uint8_t> keep(n_all, 1);
   const double r2_limit = config_.removal_radius * config_.removal_radius;
-  for (std::size_t i = 0; i < n_all; ++i) {
-    if (is_image(grains_.kind[i])) keep[i] = 0;  // made anew below
-    if (grains_.kind[i] != GrainKind::free) continue;
-    const Vec3 x = spatial(positions()[i]);
-    const bool left_disk = (x.z < 0.0 && x.x * x.x + x.y * x.y > r2_limit) || x.z < -config_.removal_depth;
-    const bool requested =
-        std::binary_search(pending_removal_.begin(), pending_removal_.end(), grains_.id[i]);
-    if (left_disk || requested) {
-      keep[i] = 0;
+  struct Extent {
+    Vec3 lo{1e300, 1e300, 1e300}, hi{-1e300, -1e300, -1e300};
+    double max_d = 0.0;
+    std::size_t kept = 0;
+  };
+  const int pass_team = parallel(std::max(n_all, contacts_.size())) ? threads_ : 1;
+  std::vector<std::vector<std::uint32_t>> removed_by(pass_team);
+  std::vector<Extent> extent_by(pass_team);
+  if (!sector) carried_begin.assign(pass_team + 1, 0);
+#pragma omp parallel num_threads(pass_team) if (pass_team > 1)
+  {
+    const int t = omp_get_thread_num();
+    if (!sector) {
+      const auto [p0, p1] = even_share(contacts_.size(), t, pass_team);
+      std::size_t touching = 0;
+      for (std::size_t p = p0; p < p1; ++p) touching += contacts_.touching[p];
+      carried_begin[t + 1] = touching + 1;
+#pragma omp barrier
+      // On the first thread, so that the block comes from the process's main heap, as the
+      // other large arrays do: one from another thread's heap stays there once freed, and
+      // raised the peak memory by a quarter at the paper-3d scale.
+#pragma omp masked
+      {
+        for (int u = 0; u < pass_team; ++u) carried_begin[u + 1] += carried_begin[u];
+        carried.resize(carried_begin.back());
+      }
+#pragma omp barrier
+      // Every pair is written and only a touching one advances the count (no branch per
+      // pair: about a third touch, which a branch mispredicts); a write past the segment's
+      // last touching pair lands in its spare entry.
+      std::size_t k = carried_begin[t];
+      for (std::size_t p = p0; p < p1; ++p) {
+        carried[k] = CarriedSpring{contacts_.first[p], contacts_.second[p], contacts_.spring[p]};
+        k += contacts_.touching[p];
+      }
+    }
+    const auto [g0, g1] = thread_grains(t, pass_team);
+    Extent& extent = extent_by[t];
+    for (std::size_t i = g0; i < g1; ++i) {
+      if (is_image(grains_.kind[i])) keep[i] = 0;  // made anew below
+      if (grains_.kind[i] != GrainKind::free) continue;
+      const Vec3 x = spatial(positions()[i]);
+      const bool left_disk = (x.z < 0.0 && x.x * x.x + x.y * x.y > r2_limit) || x.z < -config_.removal_depth;
+      const bool requested =
+          std::binary_search(pending_removal_.begin(), pending_removal_.end(), grains_.id[i]);
+      if (left_disk || requested) {
+        keep[i] = 0;
+        removed_by[t].push_back(static_cast<std::uint32_t>(i));
+      }
+    }
+    for (std::size_t i = g0; i < g1; ++i) {
+      if (!keep[i]) continue;
+      extent.max_d = std::max(extent.max_d, grains_.diameter[i]);
+      if (sector) continue;
+      ++extent.kept;
+      const Vec3 x = spatial(positions()[i]);
+      extent.lo = {std::min(extent.lo.x, x.x), std::min(extent.lo.y, x.y), std::min(extent.lo.z, x.z)};
+      extent.hi = {std::max(extent.hi.x, x.x), std::max(extent.hi.y, x.y), std::max(extent.hi.z, x.z)};
+    }
+  }
+  for (const auto& removed : removed_by) {
+    for (const std::uint32_t i : removed) {
       ++removed_.count;
       removed_.volume += grain_volume(grains_.diameter[i]);
     }
   }
   pending_removal_.clear();
+  // The old list is not needed past this point: free it before the new one is built, so
+  // that the two are never held at once (the rebuild's peak memory).
+  const std::size_t pairs_before = contacts_.size();
+  contacts_ = ContactList{};
 
   // Cell grid over the bounding box of the kept grains. Cells are ordered with x the
   // slowest axis, so that each slab of cells along x is a contiguous range of grains.
-  double max_d = 0.0;
-  for (std::size_t i = 0; i < n_all; ++i) {
-    if (keep[i]) max_d = std::max(max_d, grains_.diameter[i]);
+  Extent all;
+  for (const Extent& e : extent_by) {
+    all.max_d = std::max(all.max_d, e.max_d);
+    all.kept += e.kept;
+    all.lo = {std::min(all.lo.x, e.lo.x), std::min(all.lo.y, e.lo.y), std::min(all.lo.z, e.lo.z)};
+    all.hi = {std::max(all.hi.x, e.hi.x), std::max(all.hi.y, e.hi.y), std::max(all.hi.z, e.hi.z)};
   }
+  const double max_d = all.max_d;
   // Free-free pairs are listed within skin of contact; pairs with a floor grain within
   // skin + the floor's excursion (the floor moves without triggering rebuilds).
   const double skin = config_.skin;
@@ -196,17 +255,18 @@ void World::rebuild_neighbours_in() {
       grains_.owner.back() = static_cast<std::uint32_t>(i);
       keep.push_back(1);
     }
+    // The extent, now that grains have moved and images are made.
+    for (std::size_t i = 0; i < grains_.size(); ++i) {
+      if (!keep[i]) continue;
+      ++all.kept;
+      const Vec3 x = grains_.position[i];
+      all.lo = {std::min(all.lo.x, x.x), std::min(all.lo.y, x.y), std::min(all.lo.z, x.z)};
+      all.hi = {std::max(all.hi.x, x.x), std::max(all.hi.y, x.y), std::max(all.hi.z, x.z)};
+    }
   }
   const std::size_t n_grid = grains_.size();
-  Vec3 lo{1e300, 1e300, 1e300}, hi{-1e300, -1e300, -1e300};
-  std::size_t kept = 0;
-  for (std::size_t i = 0; i < n_grid; ++i) {
-    if (!keep[i]) continue;
-    ++kept;
-    const Vec3 x = spatial(positions()[i]);
-    lo = {std::min(lo.x, x.x), std::min(lo.y, x.y), std::min(lo.z, x.z)};
-    hi = {std::max(hi.x, x.x), std::max(hi.y, x.y), std::max(hi.z, x.z)};
-  }
+  const std::size_t kept = all.kept;
+  const Vec3 lo = all.lo, hi = all.hi;
   const bool planar = config_.dimension == 2;
   double cell = reach;
   auto cells_along = [&](double extent) {
@@ -224,14 +284,15 @@ void World::rebuild_neighbours_in() {
   const std::int64_t ny = (kept && !planar) ? cells_along(hi.y - lo.y) : 1;
   const std::int64_t nz = kept ? cells_along(hi.z - lo.z) : 1;
   const double inv_cell = 1.0 / cell;
-  auto cell_coord = [&](double v, double origin, std::int64_t count) {
+  // By value, so that the search's threads (the team's own function) keep them in registers.
+  auto cell_coord = [inv_cell](double v, double origin, std::int64_t count) {
     auto c = static_cast<std::int64_t>(std::floor((v - origin) * inv_cell));
     return std::clamp<std::int64_t>(c, 0, count - 1);
   };
-  auto cell_index = [&](std::int64_t cx, std::int64_t cy, std::int64_t cz) {
+  auto cell_index = [ny, nz](std::int64_t cx, std::int64_t cy, std::int64_t cz) {
     return static_cast<std::size_t>((cx * ny + cy) * nz + cz);
   };
-  auto cell_of = [&](const Vec3& x) {
+  auto cell_of = [=](const Vec3& x) {
     return cell_index(cell_coord(x.x, lo.x, nx), planar ? 0 : cell_coord(x.y, lo.y, ny), cell_coord(x.z, lo.z, nz));
   };
 
@@ -253,7 +314,7 @@ void World::rebuild_neighbours_in() {
     }
   }
   // Each grain's cell, in the new order.
-  std::vector<std::uint32_t> cell_of_grain(kept);
+  UnfilledArray<std::uint32_t> cell_of_grain(kept);
   for (std::size_t k = 0; k < kept; ++k) cell_of_grain[k] = grain_cell[order[k]];
   std::vector<std::uint32_t>().swap(grain_cell);
   const int reorder_threads = parallel(n_grid) ? threads_ : 1;
@@ -341,123 +402,168 @@ void World::rebuild_neighbours_in() {
     }
     return listed;
   };
+  // The search, on a team: chunk c of the grains (one per thread) lists its pairs into
+  // its own arrays, with each grain's first pair counted from the chunk's start; then,
+  // once the chunks' sizes are known, each thread copies its chunk into the list, shifts
+  // its grains' pair ranges, clears the springs and flags of its pairs, and carries the
+  // springs of one segment in. Chunks are joined in grain order, so the pair order does
+  // not depend on the threads.
   const int chunks = threads_;
-  std::vector<Array<std::uint32_t>> chunk_first(chunks), chunk_second(chunks);
-#pragma omp parallel for schedule(static, 1) num_threads(threads_) if (parallel(n))
-  for (int c = 0; c < chunks; ++c) {
-    const std::size_t begin = n * static_cast<std::size_t>(c) / static_cast<std::size_t>(chunks);
-    const std::size_t end = n * static_cast<std::size_t>(c + 1) / static_cast<std::size_t>(chunks);
-    // Filled here and moved in at the end: the vectors of chunk_first sit side by side,
-    // and a push_back to them from two threads would write one cache line for every pair.
-    // Every grain examined is written and only a close one advances the count (no branch
-    // per grain examined: about a third of them are listed, which a branch mispredicts),
-    // so there is room for a whole range of them, rounded up to vectors, before it is searched.
-    // Sized for about the old list's share (a list changes little between rebuilds), so
-    // that it seldom grows, and with one thread becomes the list itself.
-    const std::size_t expected = pairs_before / static_cast<std::size_t>(chunks);
-    Array<std::uint32_t> out_first(expected + expected / 16 + 1024), out_second(out_first.size());
-    std::size_t listed = 0;
-    struct Range {
-      std::uint32_t from, to;
-    };
-    std::array<Range, 9> ranges{};
-    std::size_t range_count = 0;
-    std::uint32_t ranges_of_cell = ~std::uint32_t{0};
-    for (std::size_t i = begin; i < end; ++i) {
-      if (cell_of_grain[i] != ranges_of_cell) {
-        ranges_of_cell = cell_of_grain[i];
-        const std::int64_t cz = ranges_of_cell % nz;
-        const std::int64_t cy = (ranges_of_cell / nz) % ny;
-        const std::int64_t cx = ranges_of_cell / (nz * ny);
-        const std::int64_t z_lo = std::max<std::int64_t>(cz - 1, 0), z_hi = std::min(cz + 1, nz - 1);
-        range_count = 0;
-        for (std::int64_t kx = std::max<std::int64_t>(cx - 1, 0); kx <= std::min(cx + 1, nx - 1); ++kx) {
-          for (std::int64_t ky = std::max<std::int64_t>(cy - 1, 0); ky <= std::min(cy + 1, ny - 1); ++ky) {
-            const Range r{cell_start[cell_index(kx, ky, z_lo)], cell_start[cell_index(kx, ky, z_hi) + 1]};
-            // Ranges wholly before this cell's grains hold no j > i.
-            if (r.to > cell_start[ranges_of_cell]) ranges[range_count++] = r;
+  std::vector<UnfilledArray<std::uint32_t>> chunk_first(chunks), chunk_second(chunks);
+  std::vector<std::size_t> chunk_begin(chunks + 1, 0);  // where each chunk's pairs go in the list
+  ContactList next;
+  // Each grain's first pair, counted from its chunk's start (pair_begin, once the chunks
+  // before are counted).
+  UnfilledArray<std::uint32_t> first_pair(n);
+  const int segments = carried_begin.empty() ? 0 : static_cast<int>(carried_begin.size()) - 1;
+  bool too_many_pairs = false;
+#pragma omp parallel num_threads(threads_) if (parallel(n))
+  {
+#pragma omp for schedule(static, 1)
+    for (int c = 0; c < chunks; ++c) {
+      const std::size_t begin = n * static_cast<std::size_t>(c) / static_cast<std::size_t>(chunks);
+      const std::size_t end = n * static_cast<std::size_t>(c + 1) / static_cast<std::size_t>(chunks);
+      // Filled here and moved in at the end: the vectors of chunk_first sit side by side,
+      // and a push_back to them from two threads would write one cache line for every pair.
+      // Every grain examined is written and only a close one advances the count (no branch
+      // per grain examined: about a third of them are listed, which a branch mispredicts),
+      // so there is room for a whole range of them, rounded up to vectors, before it is searched.
+      // Sized for about the old list's share (a list changes little between rebuilds), so
+      // that it seldom grows, and with one thread becomes the list itself.
+      const std::size_t expected = pairs_before / static_cast<std::size_t>(chunks);
+      UnfilledArray<std::uint32_t> out_first(expected + expected / 16 + 1024), out_second(out_first.size());
+      std::size_t listed = 0;
+      struct Range {
+        std::uint32_t from, to;
+      };
+      std::array<Range, 9> ranges{};
+      std::size_t range_count = 0;
+      std::uint32_t ranges_of_cell = ~std::uint32_t{0};
+      for (std::size_t i = begin; i < end; ++i) {
+        first_pair[i] = static_cast<std::uint32_t>(listed);
+        if (cell_of_grain[i] != ranges_of_cell) {
+          ranges_of_cell = cell_of_grain[i];
+          const std::int64_t cz = ranges_of_cell % nz;
+          const std::int64_t cy = (ranges_of_cell / nz) % ny;
+          const std::int64_t cx = ranges_of_cell / (nz * ny);
+          const std::int64_t z_lo = std::max<std::int64_t>(cz - 1, 0), z_hi = std::min(cz + 1, nz - 1);
+          range_count = 0;
+          for (std::int64_t kx = std::max<std::int64_t>(cx - 1, 0); kx <= std::min(cx + 1, nx - 1); ++kx) {
+            for (std::int64_t ky = std::max<std::int64_t>(cy - 1, 0); ky <= std::min(cy + 1, ny - 1); ++ky) {
+              const Range r{cell_start[cell_index(kx, ky, z_lo)], cell_start[cell_index(kx, ky, z_hi) + 1]};
+              // Ranges wholly before this cell's grains hold no j > i.
+              if (r.to > cell_start[ranges_of_cell]) ranges[range_count++] = r;
+            }
           }
         }
-      }
-      const GrainKind kind_i = kind[i];
-      const bool any_partner = kind_i == GrainKind::free && !sector;  // pairs with every kind
-      for (std::size_t k = 0; k < range_count; ++k) {
-        const std::uint32_t from = std::max<std::uint32_t>(ranges[k].from, static_cast<std::uint32_t>(i + 1));
-        const std::uint32_t to = ranges[k].to;
-        if (from >= to) continue;
-        if (listed + (to - from) + width > out_first.size()) {
-          const std::size_t room = std::max<std::size_t>(2 * out_first.size(), listed + (to - from) + width + 1024);
-          out_first.resize(room);
-          out_second.resize(room);
+        const GrainKind kind_i = kind[i];
+        const bool any_partner = kind_i == GrainKind::free && !sector;  // pairs with every kind
+        for (std::size_t k = 0; k < range_count; ++k) {
+          const std::uint32_t from = std::max<std::uint32_t>(ranges[k].from, static_cast<std::uint32_t>(i + 1));
+          const std::uint32_t to = ranges[k].to;
+          if (from >= to) continue;
+          if (listed + (to - from) + width > out_first.size()) {
+            const std::size_t room = std::max<std::size_t>(2 * out_first.size(), listed + (to - from) + width + 1024);
+            out_first.resize(room);
+            out_second.resize(room);
+          }
+          std::uint32_t* list_first = out_first.data();
+          std::uint32_t* list_second = out_second.data();
+          listed = planar ? search.template operator()<true>(i, from, to, any_partner, list_first, list_second, listed)
+                          : search.template operator()<false>(i, from, to, any_partner, list_first, list_second, listed);
         }
-        std::uint32_t* list_first = out_first.data();
-        std::uint32_t* list_second = out_second.data();
-        listed = planar ? search.template operator()<true>(i, from, to, any_partner, list_first, list_second, listed)
-                        : search.template operator()<false>(i, from, to, any_partner, list_first, list_second, listed);
+      }
+      out_first.resize(listed);
+      out_second.resize(listed);
+      chunk_first[c] = std::move(out_first);
+      chunk_second[c] = std::move(out_second);
+      chunk_begin[c + 1] = listed;
+    }
+    // Allocations on the first thread, for the heap they come from (as for `carried`
+    // above), in two turns: the springs and flags once the chunks are freed, so that the
+    // two are never held at once (the rebuild's peak memory).
+#pragma omp masked
+    {
+      std::vector<double>().swap(copies);
+      UnfilledArray<std::uint32_t>().swap(cell_of_grain);
+      for (int c = 0; c < chunks; ++c) chunk_begin[c + 1] += chunk_begin[c];
+      const std::size_t pairs = chunk_begin.back();
+      // The force loop marks a pair index with a bit of its own (ContactList::kTouchedBefore).
+      too_many_pairs = pairs >= ContactList::kTouchedBefore;
+      if (!too_many_pairs) {
+        // A single chunk is the list; several are copied in below.
+        if (chunks == 1) {
+          next.first = std::move(chunk_first[0]);
+          next.second = std::move(chunk_second[0]);
+        } else {
+          next.first.resize(pairs);
+          next.second.resize(pairs);
+        }
       }
     }
-    out_first.resize(listed);
-    out_second.resize(listed);
-    chunk_first[c] = std::move(out_first);
-    chunk_second[c] = std::move(out_second);
-  }
-  std::vector<double>().swap(copies);
-  std::vector<std::uint32_t>().swap(cell_of_grain);
-  // Chunks are joined in grain order, so the pair order does not depend on the threads.
-  // Each chunk is released as soon as it is appended; a single one is the list.
-  ContactList next;
-  if (chunks == 1) {
-    next.first = std::move(chunk_first[0]);
-    next.second = std::move(chunk_second[0]);
-  } else {
-    std::size_t candidate_pairs = 0;
-    for (int c = 0; c < chunks; ++c) candidate_pairs += chunk_first[c].size();
-    next.first.reserve(candidate_pairs);
-    next.second.reserve(candidate_pairs);
-    for (int c = 0; c < chunks; ++c) {
-      next.first.insert(next.first.end(), chunk_first[c].begin(), chunk_first[c].end());
-      next.second.insert(next.second.end(), chunk_second[c].begin(), chunk_second[c].end());
-      Array<std::uint32_t>().swap(chunk_first[c]);
-      Array<std::uint32_t>().swap(chunk_second[c]);
+#pragma omp barrier
+    if (!too_many_pairs) {
+      if (chunks > 1) {
+#pragma omp for schedule(static, 1)
+        for (int c = 0; c < chunks; ++c) {
+          const std::size_t offset = chunk_begin[c], size = chunk_begin[c + 1] - offset;
+          std::copy_n(chunk_first[c].data(), size, next.first.data() + offset);
+          std::copy_n(chunk_second[c].data(), size, next.second.data() + offset);
+          UnfilledArray<std::uint32_t>().swap(chunk_first[c]);
+          UnfilledArray<std::uint32_t>().swap(chunk_second[c]);
+        }
+      }
+#pragma omp masked
+      {
+        next.spring.resize(chunk_begin.back());
+        next.touching.resize(chunk_begin.back());
+        next.pair_begin.resize(n + 1);
+        next.pair_begin[n] = static_cast<std::uint32_t>(chunk_begin.back());
+      }
+#pragma omp barrier
+#pragma omp for schedule(static, 1)
+      for (int c = 0; c < chunks; ++c) {
+        const std::size_t begin = n * static_cast<std::size_t>(c) / static_cast<std::size_t>(chunks);
+        const std::size_t end = n * static_cast<std::size_t>(c + 1) / static_cast<std::size_t>(chunks);
+        const std::size_t offset = chunk_begin[c], size = chunk_begin[c + 1] - offset;
+        for (std::size_t i = begin; i < end; ++i) next.pair_begin[i] = first_pair[i] + static_cast<std::uint32_t>(offset);
+        std::fill_n(next.spring.data() + offset, size, Vec3{});
+        std::fill_n(next.touching.data() + offset, size, std::uint8_t{0});
+      }
+      // History transfer by index (no sector): each old touching pair of two kept grains is
+      // in the new list (it was within contact distance one drift ago, well inside the skin),
+      // in its lower new index's pairs, a few at most; the spring's sign flips with the pair's
+      // order.
+#pragma omp for schedule(static)
+      for (int segment = 0; segment < segments; ++segment) {
+        for (std::size_t c = carried_begin[segment]; c + 1 < carried_begin[segment + 1]; ++c) {
+          const std::uint32_t a = new_index[carried[c].first], b = new_index[carried[c].second];
+          if (a == kRemoved || b == kRemoved) continue;
+          const std::uint32_t low = std::min(a, b), high = std::max(a, b);
+          // Without a branch per pair looked at (where the match sits varies from pair to pair).
+          std::uint32_t found = kRemoved;
+          for (std::uint32_t p = next.pair_begin[low]; p < next.pair_begin[low + 1]; ++p) {
+            found = next.second[p] == high ? p : found;
+          }
+          if (found == kRemoved) continue;
+          next.spring[found] = a < b ? carried[c].spring : -carried[c].spring;
+          next.touching[found] = 1;
+        }
+      }
     }
   }
-  const std::size_t pairs = next.first.size();
-  // The force loop marks a pair index with a bit of its own (ContactList::kTouchedBefore).
-  if (pairs >= ContactList::kTouchedBefore) {
+  const std::size_t pairs = chunk_begin.back();
+  if (too_many_pairs) {
     throw std::length_error(std::to_string(pairs) + " candidate pairs: at most 2^31 - 1 are supported");
   }
-  next.spring.assign(pairs, Vec3{});
-  next.touching.assign(pairs, 0);
+  UnfilledArray<CarriedSpring>().swap(carried);
+  UnfilledArray<std::uint32_t>().swap(first_pair);
+  std::vector<std::uint32_t>().swap(new_index);
 
-  // Each grain's pairs, and the blocks (one slab of cells along x each).
-  next.pair_begin.assign(n + 1, 0);
-  for (std::size_t p = 0; p < pairs; ++p) ++next.pair_begin[next.first[p] + 1];
-  for (std::size_t i = 0; i < n; ++i) next.pair_begin[i + 1] += next.pair_begin[i];
+  // The blocks: one slab of cells along x each.
   next.block_begin.resize(static_cast<std::size_t>(nx) + 1);
   for (std::int64_t kx = 0; kx < nx; ++kx) next.block_begin[static_cast<std::size_t>(kx)] = cell_start[cell_index(kx, 0, 0)];
   next.block_begin.back() = static_cast<std::uint32_t>(n);
-
-  // History transfer by index (no sector): each old touching pair of two kept grains is
-  // in the new list (it was within contact distance one drift ago, well inside the skin),
-  // in its lower new index's pairs, a few at most; the spring's sign flips with the pair's
-  // order.
-  const std::size_t carried_count = carried.size();
-#pragma omp parallel for schedule(static) num_threads(threads_) if (parallel(carried_count))
-  for (std::size_t c = 0; c < carried_count; ++c) {
-    const std::uint32_t a = new_index[carried[c].first], b = new_index[carried[c].second];
-    if (a == kRemoved || b == kRemoved) continue;
-    const std::uint32_t low = std::min(a, b), high = std::max(a, b);
-    // Without a branch per pair looked at (where the match sits varies from pair to pair).
-    std::uint32_t found = kRemoved;
-    for (std::uint32_t p = next.pair_begin[low]; p < next.pair_begin[low + 1]; ++p) {
-      found = next.second[p] == high ? p : found;
-    }
-    if (found == kRemoved) continue;
-    next.spring[found] = a < b ? carried[c].spring : -carried[c].spring;
-    next.touching[found] = 1;
-  }
-  std::vector<CarriedSpring>().swap(carried);
-  std::vector<std::uint32_t>().swap(new_index);
 
   // History transfer by id (a sector; each new pair on its own).
   if (!history.empty()) {

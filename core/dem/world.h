@@ -71,11 +71,12 @@ struct RemovalTally {
 // only then is spring[p] its tangential history (a separated pair has none, SPEC §3, and
 // its stale spring is never read: history() gives zero).
 struct ContactList {
-  Array<std::uint32_t> first, second;
-  Array<Vec3> spring;
-  Array<std::uint8_t> touching;
+  // Unfilled: the rebuild writes every element, on the thread that lists the pair.
+  UnfilledArray<std::uint32_t> first, second;
+  UnfilledArray<Vec3> spring;
+  UnfilledArray<std::uint8_t> touching;
   Vec3 history(std::size_t p) const { return touching[p] ? spring[p] : Vec3{}; }
-  Array<std::uint32_t> pair_begin;  // size grains + 1
+  UnfilledArray<std::uint32_t> pair_begin;  // size grains + 1
   // The force loop marks a pair's index with this bit while it batches the touching pairs
   // (set: the pair touched at the last evaluation), so a list holds fewer pairs than it.
   static constexpr std::uint32_t kTouchedBefore = std::uint32_t{1} << 31;
@@ -131,6 +132,12 @@ class World {
   // does not (fetch_ahead_of_cache below); it changes no value. Set lower for tests.
   void set_fetch_ahead_minimum(std::size_t grains) { fetch_ahead_minimum_ = grains; }
   static constexpr std::size_t kFetchAheadGrains = 100000;
+  // After a rebuild of a world of at least this many grains, the heap's free memory goes
+  // back to the system (return_free_heap_memory): such a rebuild frees and allocates
+  // blocks of tens of MB, and the holes they leave in the heaps of the threads otherwise
+  // stay resident. On the paper-3d pile the peak memory of the steps fell from 984 to
+  // 696 bytes per grain, at the same speed (bench/RESULTS.md).
+  static constexpr std::size_t kReturnMemoryGrains = 100000;
 
   Energies energies() const;
   double kinetic_energy_per_free_grain() const;

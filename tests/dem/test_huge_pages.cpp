@@ -3,6 +3,7 @@
 // to madvise, are backed by them once written; small blocks come from std::allocator.
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <cstdint>
 #include <fstream>
 #include <sstream>
@@ -63,6 +64,29 @@ TEST(HugePages, LargeArraysAreAlignedAndKeepTheirValues) {
 #define PILEFLOW_SANITIZED 1
 #endif
 #endif
+
+// The contact list's arrays are made without values and written once, by the threads that
+// own their parts (core/dem/neighbours.cpp): a resize must not write, while an element
+// given a value gets it. Both at a size on huge pages and at one below them.
+TEST(HugePages, UnfilledArrayWritesOnlyTheValuesItIsGiven) {
+  for (const std::size_t n : {std::size_t{1000}, std::size_t{1} << 20}) {
+    UnfilledArray<std::uint32_t> unfilled(n, 7U);
+    EXPECT_TRUE(std::all_of(unfilled.begin(), unfilled.end(), [](std::uint32_t v) { return v == 7U; })) << n;
+    const std::uint32_t* const block = unfilled.data();
+    unfilled.clear();
+    unfilled.resize(n);  // within the capacity: the same block, no element written
+    ASSERT_EQ(unfilled.data(), block);
+    EXPECT_TRUE(std::all_of(unfilled.begin(), unfilled.end(), [](std::uint32_t v) { return v == 7U; })) << n;
+    unfilled.resize(n + 1, 9U);
+    EXPECT_EQ(unfilled.back(), 9U);
+
+    // The ordinary array zeroes what a resize makes.
+    Array<std::uint32_t> filled(n, 7U);
+    filled.clear();
+    filled.resize(n);
+    EXPECT_TRUE(std::all_of(filled.begin(), filled.end(), [](std::uint32_t v) { return v == 0U; })) << n;
+  }
+}
 
 TEST(HugePages, WrittenLargeArrayIsOnHugePagesWhereTheKernelOffersThem) {
 #ifdef PILEFLOW_SANITIZED
