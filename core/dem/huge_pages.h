@@ -8,9 +8,6 @@
 // and the memory is the same, on 4 KiB pages). Smaller blocks come from std::allocator.
 // The values stored are the same either way: only the page size changes.
 #include <sys/mman.h>
-#ifdef __GLIBC__
-#include <malloc.h>
-#endif
 
 #include <cstddef>
 #include <cstdlib>
@@ -85,13 +82,5 @@ struct UnfilledHugePageAllocator : HugePageAllocator<T> {
 
 template <class T>
 using UnfilledArray = std::vector<T, UnfilledHugePageAllocator<T>>;
-
-// Gives the free memory of every heap of the process back to the system (where the C
-// library can: glibc's malloc_trim; elsewhere nothing).
-inline void return_free_heap_memory() {
-#ifdef __GLIBC__
-  (void)malloc_trim(0);
-#endif
-}
 
 }  // namespace pileflow::dem

@@ -64,7 +64,6 @@ inline Vec3 spatial(const Vec2& x) { return {x.x, 0.0, x.z}; }
 void World::rebuild_neighbours() {
   if (plane_current_) rebuild_neighbours_in<true>();
   else rebuild_neighbours_in<false>();
-  if (grains_.size() >= kReturnMemoryGrains) return_free_heap_memory();
 }
 
 template <bool InPlane>

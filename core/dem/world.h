@@ -132,12 +132,6 @@ class World {
   // does not (fetch_ahead_of_cache below); it changes no value. Set lower for tests.
   void set_fetch_ahead_minimum(std::size_t grains) { fetch_ahead_minimum_ = grains; }
   static constexpr std::size_t kFetchAheadGrains = 100000;
-  // After a rebuild of a world of at least this many grains, the heap's free memory goes
-  // back to the system (return_free_heap_memory): such a rebuild frees and allocates
-  // blocks of tens of MB, and the holes they leave in the heaps of the threads otherwise
-  // stay resident. On the paper-3d pile the peak memory of the steps fell from 984 to
-  // 696 bytes per grain, at the same speed (bench/RESULTS.md).
-  static constexpr std::size_t kReturnMemoryGrains = 100000;
 
   Energies energies() const;
   double kinetic_energy_per_free_grain() const;
