@@ -58,8 +58,9 @@ using Array = std::vector<T, HugePageAllocator<T>>;
 // The same allocator, but an element made without a value (resize, or the constructor that
 // takes a count) is left as the memory was: not zeroed. For arrays whose every element is
 // written before it is read, by the threads that use them: the contact list and the
-// rebuild's scratch arrays, some of them tens of MB at the paper-3d scale, where zeroing
-// on one thread cost more than filling them. Elements given a value are made as usual.
+// rebuild's scratch arrays, some of them tens of MB at the paper-3d scale, where one thread
+// zeroing them all first cost milliseconds per rebuild. Elements given a value are made
+// as usual.
 template <class T>
 struct UnfilledHugePageAllocator : HugePageAllocator<T> {
   static_assert(std::is_trivially_copyable_v<T> && std::is_trivially_destructible_v<T>,
