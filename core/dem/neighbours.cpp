@@ -49,12 +49,6 @@ constexpr auto kPackedLanes = [] {
   return table;
 }();
 
-// Thread t's share [begin, end) of n items split evenly over a team.
-std::pair<std::size_t, std::size_t> even_share(std::size_t n, int t, int team) {
-  const auto parts = static_cast<std::size_t>(team);
-  return {n * static_cast<std::size_t>(t) / parts, n * static_cast<std::size_t>(t + 1) / parts};
-}
-
 // A position in the grid's coordinates (a plane copy's has y = 0).
 inline Vec3 spatial(const Vec3& x) { return x; }
 inline Vec3 spatial(const Vec2& x) { return {x.x, 0.0, x.z}; }
@@ -139,6 +133,17 @@ void World::rebuild_neighbours_in() {
     Vec3 lo{1e300, 1e300, 1e300}, hi{-1e300, -1e300, -1e300};
     double max_d = 0.0;
     std::size_t kept = 0;
+    void take(const Vec3& x) {
+      ++kept;
+      lo = {std::min(lo.x, x.x), std::min(lo.y, x.y), std::min(lo.z, x.z)};
+      hi = {std::max(hi.x, x.x), std::max(hi.y, x.y), std::max(hi.z, x.z)};
+    }
+    void take(const Extent& e) {
+      max_d = std::max(max_d, e.max_d);
+      kept += e.kept;
+      lo = {std::min(lo.x, e.lo.x), std::min(lo.y, e.lo.y), std::min(lo.z, e.lo.z)};
+      hi = {std::max(hi.x, e.hi.x), std::max(hi.y, e.hi.y), std::max(hi.z, e.hi.z)};
+    }
   };
   const int pass_team = parallel(std::max(n_all, contacts_.size())) ? threads_ : 1;
   std::vector<std::vector<std::uint32_t>> removed_by(pass_team);
@@ -174,25 +179,23 @@ void World::rebuild_neighbours_in() {
     const auto [g0, g1] = thread_grains(t, pass_team);
     Extent& extent = extent_by[t];
     for (std::size_t i = g0; i < g1; ++i) {
-      if (is_image(grains_.kind[i])) keep[i] = 0;  // made anew below
-      if (grains_.kind[i] != GrainKind::free) continue;
-      const Vec3 x = spatial(positions()[i]);
-      const bool left_disk = (x.z < 0.0 && x.x * x.x + x.y * x.y > r2_limit) || x.z < -config_.removal_depth;
-      const bool requested =
-          std::binary_search(pending_removal_.begin(), pending_removal_.end(), grains_.id[i]);
-      if (left_disk || requested) {
-        keep[i] = 0;
-        removed_by[t].push_back(static_cast<std::uint32_t>(i));
+      if (is_image(grains_.kind[i])) {
+        keep[i] = 0;  // made anew below
+        continue;
       }
-    }
-    for (std::size_t i = g0; i < g1; ++i) {
-      if (!keep[i]) continue;
-      extent.max_d = std::max(extent.max_d, grains_.diameter[i]);
-      if (sector) continue;
-      ++extent.kept;
       const Vec3 x = spatial(positions()[i]);
-      extent.lo = {std::min(extent.lo.x, x.x), std::min(extent.lo.y, x.y), std::min(extent.lo.z, x.z)};
-      extent.hi = {std::max(extent.hi.x, x.x), std::max(extent.hi.y, x.y), std::max(extent.hi.z, x.z)};
+      if (grains_.kind[i] == GrainKind::free) {
+        const bool left_disk = (x.z < 0.0 && x.x * x.x + x.y * x.y > r2_limit) || x.z < -config_.removal_depth;
+        const bool requested =
+            std::binary_search(pending_removal_.begin(), pending_removal_.end(), grains_.id[i]);
+        if (left_disk || requested) {
+          keep[i] = 0;
+          removed_by[t].push_back(static_cast<std::uint32_t>(i));
+          continue;
+        }
+      }
+      extent.max_d = std::max(extent.max_d, grains_.diameter[i]);
+      if (!sector) extent.take(x);
     }
   }
   for (const auto& removed : removed_by) {
@@ -210,12 +213,7 @@ void World::rebuild_neighbours_in() {
   // Cell grid over the bounding box of the kept grains. Cells are ordered with x the
   // slowest axis, so that each slab of cells along x is a contiguous range of grains.
   Extent all;
-  for (const Extent& e : extent_by) {
-    all.max_d = std::max(all.max_d, e.max_d);
-    all.kept += e.kept;
-    all.lo = {std::min(all.lo.x, e.lo.x), std::min(all.lo.y, e.lo.y), std::min(all.lo.z, e.lo.z)};
-    all.hi = {std::max(all.hi.x, e.hi.x), std::max(all.hi.y, e.hi.y), std::max(all.hi.z, e.hi.z)};
-  }
+  for (const Extent& e : extent_by) all.take(e);
   const double max_d = all.max_d;
   // Free-free pairs are listed within skin of contact; pairs with a floor grain within
   // skin + the floor's excursion (the floor moves without triggering rebuilds).
@@ -256,11 +254,7 @@ void World::rebuild_neighbours_in() {
     }
     // The extent, now that grains have moved and images are made.
     for (std::size_t i = 0; i < grains_.size(); ++i) {
-      if (!keep[i]) continue;
-      ++all.kept;
-      const Vec3 x = grains_.position[i];
-      all.lo = {std::min(all.lo.x, x.x), std::min(all.lo.y, x.y), std::min(all.lo.z, x.z)};
-      all.hi = {std::max(all.hi.x, x.x), std::max(all.hi.y, x.y), std::max(all.hi.z, x.z)};
+      if (keep[i]) all.take(grains_.position[i]);
     }
   }
   const std::size_t n_grid = grains_.size();
@@ -283,15 +277,14 @@ void World::rebuild_neighbours_in() {
   const std::int64_t ny = (kept && !planar) ? cells_along(hi.y - lo.y) : 1;
   const std::int64_t nz = kept ? cells_along(hi.z - lo.z) : 1;
   const double inv_cell = 1.0 / cell;
-  // By value, so that the search's threads (the team's own function) keep them in registers.
-  auto cell_coord = [inv_cell](double v, double origin, std::int64_t count) {
+  auto cell_coord = [&](double v, double origin, std::int64_t count) {
     auto c = static_cast<std::int64_t>(std::floor((v - origin) * inv_cell));
     return std::clamp<std::int64_t>(c, 0, count - 1);
   };
-  auto cell_index = [ny, nz](std::int64_t cx, std::int64_t cy, std::int64_t cz) {
+  auto cell_index = [&](std::int64_t cx, std::int64_t cy, std::int64_t cz) {
     return static_cast<std::size_t>((cx * ny + cy) * nz + cz);
   };
-  auto cell_of = [=](const Vec3& x) {
+  auto cell_of = [&](const Vec3& x) {
     return cell_index(cell_coord(x.x, lo.x, nx), planar ? 0 : cell_coord(x.y, lo.y, ny), cell_coord(x.z, lo.z, nz));
   };
 
@@ -412,7 +405,9 @@ void World::rebuild_neighbours_in() {
   std::vector<std::size_t> chunk_begin(chunks + 1, 0);  // where each chunk's pairs go in the list
   ContactList next;
   // Each grain's first pair, counted from its chunk's start (pair_begin, once the chunks
-  // before are counted).
+  // before are counted). Apart from pair_begin, which is allocated after the springs and
+  // flags as before: allocated here, the same work made one-thread 2D steps 5 % slower
+  // (where the arrays lie; bench/RESULTS.md).
   UnfilledArray<std::uint32_t> first_pair(n);
   const int segments = carried_begin.empty() ? 0 : static_cast<int>(carried_begin.size()) - 1;
   bool too_many_pairs = false;
@@ -420,8 +415,7 @@ void World::rebuild_neighbours_in() {
   {
 #pragma omp for schedule(static, 1)
     for (int c = 0; c < chunks; ++c) {
-      const std::size_t begin = n * static_cast<std::size_t>(c) / static_cast<std::size_t>(chunks);
-      const std::size_t end = n * static_cast<std::size_t>(c + 1) / static_cast<std::size_t>(chunks);
+      const auto [begin, end] = even_share(n, c, chunks);
       // Filled here and moved in at the end: the vectors of chunk_first sit side by side,
       // and a push_back to them from two threads would write one cache line for every pair.
       // Every grain examined is written and only a close one advances the count (no branch
@@ -522,8 +516,7 @@ void World::rebuild_neighbours_in() {
 #pragma omp barrier
 #pragma omp for schedule(static, 1)
       for (int c = 0; c < chunks; ++c) {
-        const std::size_t begin = n * static_cast<std::size_t>(c) / static_cast<std::size_t>(chunks);
-        const std::size_t end = n * static_cast<std::size_t>(c + 1) / static_cast<std::size_t>(chunks);
+        const auto [begin, end] = even_share(n, c, chunks);
         const std::size_t offset = chunk_begin[c], size = chunk_begin[c + 1] - offset;
         for (std::size_t i = begin; i < end; ++i) next.pair_begin[i] = first_pair[i] + static_cast<std::uint32_t>(offset);
         std::fill_n(next.spring.data() + offset, size, Vec3{});

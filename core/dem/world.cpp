@@ -517,10 +517,7 @@ std::pair<std::size_t, std::size_t> World::thread_blocks(int thread, int team) c
 std::pair<std::size_t, std::size_t> World::thread_grains(int thread, int team) const {
   const std::size_t n = grains_.size();
   const auto& block_begin = contacts_.block_begin;
-  if (block_begin.empty() || block_begin.back() != n) {
-    return {n * static_cast<std::size_t>(thread) / static_cast<std::size_t>(team),
-            n * static_cast<std::size_t>(thread + 1) / static_cast<std::size_t>(team)};
-  }
+  if (block_begin.empty() || block_begin.back() != n) return even_share(n, thread, team);
   const auto blocks = thread_blocks(thread, team);
   return {block_begin[blocks.first], block_begin[blocks.second]};
 }

@@ -59,6 +59,12 @@ struct Energies {
   double total() const { return kinetic + rotational + potential + elastic; }
 };
 
+// Thread t's share [begin, end) of n items split evenly over a team.
+inline std::pair<std::size_t, std::size_t> even_share(std::size_t n, int t, int team) {
+  const auto parts = static_cast<std::size_t>(team);
+  return {n * static_cast<std::size_t>(t) / parts, n * static_cast<std::size_t>(t + 1) / parts};
+}
+
 struct RemovalTally {
   std::uint64_t count = 0;
   double volume = 0.0;  // sum of grain volumes (3D) or areas (2D), core units
