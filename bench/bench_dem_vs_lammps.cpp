@@ -84,7 +84,7 @@ struct Options {
   std::string workdir;
   int repeat = 1;
   std::vector<double> lammps_skins = {0.1, 0.2, 0.3, 0.46};
-  double skin = pileflow::dem::WorldConfig::kDefaultSkin;  // ours, between free grains
+  std::optional<double> skin;  // ours, between free grains (default: the scene's dimension's)
   std::vector<std::string> lammps_styles = {"hooke/history", "granular"};
 };
 
@@ -395,6 +395,7 @@ int main(int argc, char** argv) {
     std::size_t grains;
     std::uint64_t steps;
     int threads;
+    double skin;  // ours
     Measurement ours;
     std::vector<LammpsRun> lammps;
     // The fastest run of one style (by wall time), or null.
@@ -416,7 +417,7 @@ int main(int argc, char** argv) {
   for (const auto& scene : scenes) {
     const std::uint64_t steps = scene.dimension == 2 ? opt.steps : opt.steps_3d;
     Snapshot snap = make_snapshot(scene, opt.warmup);
-    snap.config.skin = opt.skin;
+    snap.config.skin = opt.skin.value_or(WorldConfig::default_skin(scene.dimension));
     const fs::path dir = root / scene.name;
     fs::create_directories(dir);
     write_lammps_data(snap, dir / "scene.data");
@@ -428,7 +429,7 @@ int main(int argc, char** argv) {
       for (int threads : opt.threads) {
         std::printf("# %s: %d thread(s), ours ... (load %s)\n", scene.name.c_str(), threads, load().c_str());
         std::fflush(stdout);
-        Row row{scene.name, snap.position.size(), steps, threads, run_ours(snap, steps, threads), {}};
+        Row row{scene.name, snap.position.size(), steps, threads, snap.config.skin, run_ours(snap, steps, threads), {}};
         if (hash_first.empty()) hash_first = row.ours.state_hash;
         std::printf("#   ours %.2f s (%.2f CPU s, %.3e grain-steps per CPU s), %.2f candidate pairs and %.2f touching "
                     "per grain, %llu rebuilds, state hash %s (%s the first run's)\n",
@@ -456,8 +457,8 @@ int main(int argc, char** argv) {
   std::printf("| scene | threads | style | skin | rebuilds | grain-steps/s | ours/LAMMPS |\n");
   std::printf("|---|---:|---|---:|---:|---:|---:|\n");
   for (const auto& r : rows) {
-    std::printf("| %s | %d | ours | %.2f/%.2f | %llu | %.3e | 1 |\n", r.scene.c_str(), r.threads, opt.skin,
-                opt.skin + 2.0 * amplitude_core(), static_cast<unsigned long long>(r.ours.rebuilds),
+    std::printf("| %s | %d | ours | %.2f/%.2f | %llu | %.3e | 1 |\n", r.scene.c_str(), r.threads, r.skin,
+                r.skin + 2.0 * amplitude_core(), static_cast<unsigned long long>(r.ours.rebuilds),
                 r.ours.rate());
     for (const auto& run : r.lammps) {
       if (run.m) {

@@ -113,6 +113,7 @@ ParsedScene parse_scene(const json& scene, int threads) {
   const double dimension = number(scene, "dimension", "", 3, 2, 3);
   if (dimension != 2 && dimension != 3) refuse("dimension", json(dimension).dump(), "2 or 3");
   config.dimension = static_cast<int>(dimension);
+  config.skin = WorldConfig::default_skin(config.dimension);
   config.law = derive_contact_law(contact_parameters(scene.value("contact", json::object())));
   const double t_col = collision_time(config.law);
   out.scene.collision_time = t_col;

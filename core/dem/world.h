@@ -32,8 +32,11 @@ struct WorldConfig {
   // Verlet skin beyond contact distance between two free grains, core units (d). Pairs
   // with a floor grain get the floor's excursion (2A) on top, since the floor moves by up
   // to that much between rebuilds without ever triggering one.
-  double skin = kDefaultSkin;
-  static constexpr double kDefaultSkin = 0.3;
+  double skin = default_skin(3);
+  // The fastest skin measured for each dimension (bench/RESULTS.md): a thicker one means
+  // fewer rebuilds but more candidate pairs looked at every step, and a 2D pile's rebuild
+  // costs more steps' worth than a 3D one's. Jobs and scenes take it for their dimension.
+  static constexpr double default_skin(int dimension) { return dimension == 2 ? 0.45 : 0.3; }
   // Free grains whose centre is below z = 0 and farther than this from the z axis leave
   // the disk (SPEC §6) and are removed at the next neighbour rebuild.
   double removal_radius = std::numeric_limits<double>::infinity();

@@ -353,6 +353,7 @@ dem::WorldConfig world_config(const proto::JobSpec& spec) {
   const units::LabScale scale = scale_of(spec);
   dem::WorldConfig config;
   config.dimension = static_cast<int>(spec.dimension());
+  config.skin = dem::WorldConfig::default_skin(config.dimension);
   config.law = dem::derive_contact_law(contact_parameters(spec));
   config.dt = dem::collision_time(config.law) / spec.dt_fraction();
   config.gravity = 1.0;

@@ -424,7 +424,7 @@ double sectors_in_disk(const proto::JobSpec& spec) {
 double sector_floor_inner_mm(const proto::JobSpec& spec) {
   if (spec.sector_deg() == 0.0) return 0.0;
   const double d = spec.grain_diameter_mm();
-  const double reach = 1.0 + dem::WorldConfig::kDefaultSkin + 2.0 * spec.amplitude_mm() / d;  // core units
+  const double reach = 1.0 + dem::WorldConfig::default_skin(3) + 2.0 * spec.amplitude_mm() / d;  // core units
   constexpr double kOverlapMargin = 0.1;
   return d * (dem::minimum_centre_radius(sector_angle(spec), reach) + kOverlapMargin);
 }

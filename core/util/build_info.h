@@ -10,7 +10,9 @@ namespace pileflow::util {
 // physics, the integrator, the analysis, or merely the order of floating-point operations.
 // A submit of a spec whose stored result has another physics version runs anew.
 // 2: grains that get under the floor are removed (a job where one did changes).
-inline constexpr int kPhysicsVersion = 2;
+// 3: a 2D world's skin is 0.45 d (was 0.3 d): its rebuilds, and so the grain order that
+//    sums the forces, fall elsewhere; every 2D result changes in its last bits.
+inline constexpr int kPhysicsVersion = 3;
 
 struct BuildInfo {
   std::string version;     // project version, e.g. 0.1.0

@@ -139,8 +139,12 @@ TEST(AnalyzeSimulated, DemJobFileGivesTheJobsOwnCWithRefusalsAndWarnings) {
   const double slope_half_window = job::preset("small-2d").slope_half_window_mm();
   const auto run = shell(kPileflow + " analyze " + (dir.path / "job" / "profiles.csv").string() + " --json --r " +
                          r_list.str() + " --slope-half-window " + std::to_string(slope_half_window));
-  ASSERT_EQ(run.status, 0) << run.out;
+  ASSERT_TRUE(run.status == 0 || run.status == 1) << run.out;
   const auto j = nlohmann::json::parse(run.out);
+  // A c that explains less than a constant (R^2 < 0, as on some histories of this short,
+  // small pile) is still reported, and the exit status says it is no result
+  // (docs/analysis.md): 1 then, 0 otherwise.
+  EXPECT_EQ(run.status, j["c_ok"].get<bool>() && !(j["c_r_squared"].get<double>() < 0) ? 0 : 1) << run.out;
   expect_consistent(j, job::preset("small-2d").grain_diameter_mm());
   // Same profiles, radii, windows and mu: the same c as the job's own analysis (the file
   // keeps every digit of the heights).
@@ -154,7 +158,7 @@ TEST(AnalyzeSimulated, DemJobFileGivesTheJobsOwnCWithRefusalsAndWarnings) {
   // job's analysis without retyping them, and gives the same c.
   const auto same = shell(kPileflow + " analyze " + (dir.path / "job" / "profiles.csv").string() +
                           " --json --job-parameters");
-  ASSERT_EQ(same.status, 0) << same.out;
+  ASSERT_EQ(same.status, run.status) << same.out;
   const auto k = nlohmann::json::parse(same.out);
   EXPECT_NEAR(k["c"].get<double>(), fits["c_mu_fixed"].get<double>(), 1e-9 * fits["c_mu_fixed"].get<double>());
   EXPECT_EQ(k["parameters"]["radii_from"], "the job's, from the file header");
