@@ -22,10 +22,19 @@ constexpr bool may_pair(GrainKind a, GrainKind b) {
 
 // Gathers each array by order: new index k holds old index order[k], `threads` in
 // parallel, all arrays in one parallel region (one per array cost a fork and join each,
-// several microseconds on a small pile's rebuild).
+// several microseconds on a small pile's rebuild). Arrays on huge pages go one at a time
+// instead, so that each new array can take the block the one before it left: gathered
+// together, all the new arrays were made while all the old ones were alive, and the
+// heap kept the old ones' blocks as free space (bench/RESULTS.md).
 template <class... V>
 void permute(const std::vector<std::uint32_t>& order, int threads, V&... arrays) {
   const std::size_t n = order.size();
+  if constexpr (sizeof...(V) > 1) {
+    if (n * sizeof(Vec3) >= kHugePageBytes) {
+      (permute(order, threads, arrays), ...);
+      return;
+    }
+  }
   std::tuple<V...> out{V(n)...};
   [&]<std::size_t... I>(std::index_sequence<I...>) {
 #pragma omp parallel for schedule(static) num_threads(threads) if (threads > 1)

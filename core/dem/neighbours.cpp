@@ -409,6 +409,23 @@ void World::rebuild_neighbours_in() {
   // flags as before: allocated here, the same work made one-thread 2D steps 5 % slower
   // (where the arrays lie; bench/RESULTS.md).
   UnfilledArray<std::uint32_t> first_pair(n);
+  // Each chunk's arrays, sized for about the old list's share (a list changes little
+  // between rebuilds) so that they seldom grow. The first rebuild has no old list: room for
+  // 8 pairs per grain then (a half list; the densest piles here list about 5), which costs
+  // no memory until written. Blocks on huge pages are allocated here, on the first thread,
+  // for the heap they come from (as for `carried` above): made by the thread that filled
+  // them, the second thread's blocks stayed in its own heap once freed, which at the
+  // paper-3d scale held 165 MB (300 B/grain) with nothing in use after 16 rebuilds
+  // (bench/RESULTS.md). Smaller ones are made by the thread that fills them, whose cache
+  // then holds them.
+  const std::size_t chunk_room = (pairs_before > 0 ? pairs_before : 8 * n) / static_cast<std::size_t>(chunks);
+  const std::size_t chunk_size = chunk_room + chunk_room / 16 + 1024;
+  if (UnfilledHugePageAllocator<std::uint32_t>::huge(chunk_size)) {
+    for (int c = 0; c < chunks; ++c) {
+      chunk_first[c].resize(chunk_size);
+      chunk_second[c].resize(chunk_size);
+    }
+  }
   const int segments = carried_begin.empty() ? 0 : static_cast<int>(carried_begin.size()) - 1;
   bool too_many_pairs = false;
 #pragma omp parallel num_threads(threads_) if (parallel(n))
@@ -421,10 +438,12 @@ void World::rebuild_neighbours_in() {
       // Every grain examined is written and only a close one advances the count (no branch
       // per grain examined: about a third of them are listed, which a branch mispredicts),
       // so there is room for a whole range of them, rounded up to vectors, before it is searched.
-      // Sized for about the old list's share (a list changes little between rebuilds), so
-      // that it seldom grows, and with one thread becomes the list itself.
-      const std::size_t expected = pairs_before / static_cast<std::size_t>(chunks);
-      UnfilledArray<std::uint32_t> out_first(expected + expected / 16 + 1024), out_second(out_first.size());
+      // With one thread they become the list itself.
+      UnfilledArray<std::uint32_t> out_first = std::move(chunk_first[c]), out_second = std::move(chunk_second[c]);
+      if (out_first.empty()) {
+        out_first.resize(chunk_size);
+        out_second.resize(chunk_size);
+      }
       std::size_t listed = 0;
       struct Range {
         std::uint32_t from, to;
