@@ -410,15 +410,19 @@ void World::rebuild_neighbours_in() {
   // (where the arrays lie; bench/RESULTS.md).
   UnfilledArray<std::uint32_t> first_pair(n);
   // Each chunk's arrays, sized for about the old list's share (a list changes little
-  // between rebuilds) so that they seldom grow. The first rebuild has no old list: room for
-  // 8 pairs per grain then (a half list; the densest piles here list about 5), which costs
-  // no memory until written. Blocks on huge pages are allocated here, on the first thread,
-  // for the heap they come from (as for `carried` above): made by the thread that filled
-  // them, the second thread's blocks stayed in its own heap once freed, which at the
-  // paper-3d scale held 165 MB (300 B/grain) with nothing in use after 16 rebuilds
-  // (bench/RESULTS.md). Smaller ones are made by the thread that fills them, whose cache
-  // then holds them.
-  const std::size_t chunk_room = (pairs_before > 0 ? pairs_before : 8 * n) / static_cast<std::size_t>(chunks);
+  // between rebuilds) so that they seldom grow. Blocks on huge pages are allocated here,
+  // on the first thread, for the heap they come from (as for `carried` above): made by
+  // the thread that filled them, the second thread's blocks stayed in its own heap once
+  // freed, which at the paper-3d scale held 165 MB (300 B/grain) with nothing in use after
+  // 16 rebuilds (bench/RESULTS.md). At that scale the first rebuild, which has no old list,
+  // makes room for 8 pairs per grain (a half list; the densest piles here list about 5),
+  // which costs no memory until written, rather than growing them on their threads.
+  // Smaller ones are made by the thread that fills them.
+  std::size_t chunk_room = pairs_before / static_cast<std::size_t>(chunks);
+  if (const std::size_t guess = 8 * n / static_cast<std::size_t>(chunks);
+      pairs_before == 0 && UnfilledHugePageAllocator<std::uint32_t>::huge(guess)) {
+    chunk_room = guess;
+  }
   const std::size_t chunk_size = chunk_room + chunk_room / 16 + 1024;
   if (UnfilledHugePageAllocator<std::uint32_t>::huge(chunk_size)) {
     for (int c = 0; c < chunks; ++c) {
