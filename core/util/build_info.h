@@ -11,7 +11,8 @@ namespace pileflow::util {
 // A submit of a spec whose stored result has another physics version runs anew.
 // 2: grains that get under the floor are removed (a job where one did changes).
 // 3: a 2D world's skin is 0.45 d (was 0.3 d): its rebuilds, and so the grain order that
-//    sums the forces, fall elsewhere; every 2D result changes in its last bits.
+//    sums the forces, fall elsewhere; the last bits change at once, and with them (the
+//    pile being chaotic) every 2D run follows another of its equally likely histories.
 inline constexpr int kPhysicsVersion = 3;
 
 struct BuildInfo {
