@@ -30,7 +30,7 @@ template <class... V>
 void permute(const std::vector<std::uint32_t>& order, int threads, V&... arrays) {
   const std::size_t n = order.size();
   if constexpr (sizeof...(V) > 1) {
-    if (n * sizeof(Vec3) >= kHugePageBytes) {
+    if (HugePageAllocator<Vec3>::huge(n)) {
       (permute(order, threads, arrays), ...);
       return;
     }

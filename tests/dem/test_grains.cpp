@@ -50,7 +50,7 @@ TEST(Grains, ReorderGathersEveryArrayTogetherOrOneAtATime) {
   // 1,000 grains: every array below 2 MiB, gathered together; 100,000: the Vec3 arrays
   // (2.4 MB) on huge pages, gathered one at a time.
   for (const std::size_t n : {std::size_t{1000}, std::size_t{100000}}) {
-    ASSERT_EQ(n * sizeof(Vec3) >= kHugePageBytes, n == 100000);
+    ASSERT_EQ(HugePageAllocator<Vec3>::huge(n), n == 100000);
     const Grains before = numbered(n);
     // Every third grain removed, the rest in a scrambled order (a stride prime to n).
     std::vector<std::uint32_t> order;
